@@ -1,0 +1,179 @@
+"""cover-plan: plan one move offline, print its numbers, write CSV and the paper's figures.
+
+Angles on the command line and in the table are in degrees, as people read
+them; limits, JSON and CSV are SI (rad, s, V, N m).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Optional, Sequence
+
+import numpy as np
+
+from cover_planner.limits import Limits
+from cover_planner.plan import PAPER_B, PAPER_DURATION, Method, PlanRequest, PlanResult, plan
+from cover_planner.profile import paper_profile
+
+LIMIT_OPTIONS = (('velocity', 'rad/s'), ('acceleration', 'rad/s^2'), ('jerk', 'rad/s^3'),
+                 ('voltage', 'V'), ('torque', 'N m'))
+CSV_SAMPLES = 1001
+
+
+class _Parser(argparse.ArgumentParser):
+    """Bad options end with status 2 and one line on standard error."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        sys.stderr.write(f'cover-plan: error: {message}\n')
+        raise SystemExit(2)
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f'not a finite number: {text!r}')
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog='cover-plan', description=__doc__)
+    parser.add_argument('--angle-deg', type=_number, required=True,
+                        help='signed move, target - start (deg)')
+    parser.add_argument('--start-deg', type=_number, default=0.0, help='start angle (deg)')
+    parser.add_argument('--duration', type=_number, default=None,
+                        help=f't3 in s (default {PAPER_DURATION}; not with --min-time)')
+    parser.add_argument('--method', default=Method.OPTIMAL.value,
+                        choices=['optimal', 'search', 'paper-b', 'paper_b'])
+    parser.add_argument('--b', type=_number, default=None,
+                        help=f't1/t3 of method paper-b (default {PAPER_B})')
+    for name, unit in LIMIT_OPTIONS:
+        parser.add_argument(f'--max-{name}', type=_number, default=None, metavar=unit.upper(),
+                            help=f'peak |{name}| limit ({unit})')
+    parser.add_argument('--min-time', action='store_true',
+                        help='shortest duration within the limits (Table I torque, 24 V '
+                             'unless given)')
+    parser.add_argument('--json', action='store_true', help='one JSON object, SI units')
+    parser.add_argument('--csv', metavar='FILE', help='time series, SI units')
+    parser.add_argument('--plot', metavar='FILE.png', help="figures like the paper's Fig. 3-6")
+    return parser
+
+
+def request_from(args: argparse.Namespace) -> PlanRequest:
+    """Turn parsed options into a request; contradictions raise ValueError."""
+    method = Method.parse(args.method)
+    if args.min_time and args.duration is not None:
+        raise ValueError('--min-time chooses the duration: do not give --duration '
+                         f'({args.duration:g})')
+    if args.b is not None and method is not Method.PAPER_B:
+        raise ValueError(f'--b {args.b:g} applies only to --method paper-b')
+    if args.angle_deg == 0.0:
+        raise ValueError('--angle-deg 0 asks for no move')
+    limits = Limits(**{name: getattr(args, f'max_{name}') for name, _ in LIMIT_OPTIONS
+                       if getattr(args, f'max_{name}') is not None})
+    start = math.radians(args.start_deg)
+    duration = PAPER_DURATION if args.duration is None else args.duration
+    return PlanRequest(start=start, target=start + math.radians(args.angle_deg),
+                       duration=duration, method=method,
+                       b=PAPER_B if args.b is None else args.b, limits=limits,
+                       min_time=args.min_time)
+
+
+def as_json(result: PlanResult) -> dict:
+    """The keys of shared/interface.md, SI units."""
+    profile, peaks, request = result.profile, result.peaks, result.request
+    return {
+        'method': request.method.value,
+        'start_rad': request.start,
+        'angle_rad': request.angle,
+        'duration_s': profile.t3,
+        't1_s': profile.t1,
+        'theta1_rad': profile.theta1,
+        't2_s': profile.t2,
+        'theta2_rad': profile.theta2,
+        'cruise_velocity_rad_s': profile.cruise_velocity,
+        'peak_velocity_rad_s': peaks.velocity,
+        'peak_acceleration_rad_s2': peaks.acceleration,
+        'peak_jerk_rad_s3': peaks.jerk,
+        'peak_voltage_v': peaks.voltage,
+        'peak_torque_nm': peaks.torque,
+        'binding_limit': result.binding_limit,
+        'compute_time_s': result.compute_time,
+        'evaluations': result.evaluations,
+        'min_time': request.min_time,
+    }
+
+
+def as_table(result: PlanResult) -> str:
+    """The numbers people read, in degrees."""
+    p, k = result.profile, result.peaks
+    deg = math.degrees
+    rows = [
+        ('method', result.request.method.value),
+        ('move', f'{deg(p.theta0):.3f} -> {deg(p.theta3):.3f} deg'),
+        ('t1', f'{p.t1:.6f} s'), ('theta1', f'{deg(p.theta1):.4f} deg'),
+        ('t2', f'{p.t2:.6f} s'), ('theta2', f'{deg(p.theta2):.4f} deg'),
+        ('t3', f'{p.t3:.6f} s'),
+        ('cruise velocity', f'{deg(p.cruise_velocity):,.2f} deg/s'),
+        ('peak velocity', f'{deg(k.velocity):,.2f} deg/s'),
+        ('peak acceleration', f'{deg(k.acceleration):,.1f} deg/s^2'),
+        ('peak jerk', f'{deg(k.jerk):,.0f} deg/s^3'),
+        ('peak voltage', f'{k.voltage:.3f} V'),
+        ('peak torque', f'{k.torque:.4f} N m'),
+        ('binding limit', result.binding_limit or '-'),
+        ('profile evaluations', str(result.evaluations)),
+        ('compute time', f'{result.compute_time * 1e3:.3f} ms'),
+    ]
+    width = max(len(name) for name, _ in rows)
+    return '\n'.join(f'{name:<{width}}  {value}' for name, value in rows)
+
+
+def write_csv(path: str, result: PlanResult) -> None:
+    profile, motor = result.profile, result.request.motor
+    t = np.linspace(0.0, profile.t3, CSV_SAMPLES)
+    motion = profile.sample(t)
+    columns = np.column_stack([t, *motion, motor.voltage(motion.velocity, motion.acceleration),
+                               motor.torque(motion.velocity, motion.acceleration)])
+    header = 't_s,position_rad,velocity_rad_s,acceleration_rad_s2,jerk_rad_s3,voltage_v,torque_nm'
+    np.savetxt(path, columns, delimiter=',', header=header, comments='', fmt='%.12g')
+
+
+def write_plot(path: str, result: PlanResult) -> None:
+    from cover_planner.figures import plot_profiles
+
+    request, profile = result.request, result.profile
+    profiles = {f'{request.method.value} (t3 = {profile.t3:.4f} s)': profile}
+    for b in (0.21, 0.302):
+        profiles[f'paper, b = {b}'] = paper_profile(request.start, request.target, profile.t3, b)
+    plot_profiles(path, profiles)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        result = plan(request_from(args))
+    except ValueError as error:
+        sys.stderr.write(f'cover-plan: error: {error}\n')
+        return 2
+    if not result.ok:
+        sys.stderr.write(f'cover-plan: {result.message}\n')
+        return 2
+    try:
+        if args.csv:
+            write_csv(args.csv, result)
+        if args.plot:
+            write_plot(args.plot, result)
+    except OSError as error:
+        sys.stderr.write(f'cover-plan: error: cannot write {error.filename!r}: '
+                         f'{error.strerror}\n')
+        return 2
+    print(json.dumps(as_json(result)) if args.json else as_table(result))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,60 @@
+"""Kinematic and motor limits a plan must respect, and the defaults of Table I."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Optional
+
+from cover_planner.profile import Peaks
+
+#: Table I: rated torque 1.27 N m; the supply is 24 V.
+RATED_TORQUE = 1.27
+SUPPLY_VOLTAGE = 24.0
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Upper bounds on the peak magnitudes along a profile; None means unlimited.
+
+    Units: rad/s, rad/s^2, rad/s^3, V, N m. Field names match Peaks.
+    """
+
+    velocity: Optional[float] = None
+    acceleration: Optional[float] = None
+    jerk: Optional[float] = None
+    voltage: Optional[float] = None
+    torque: Optional[float] = None
+
+    def __post_init__(self) -> None:
+        for name, value in self.items():
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise ValueError(f'limit {name} must be a finite number > 0, got {value!r}')
+
+    @classmethod
+    def table_one(cls) -> 'Limits':
+        """Torque and voltage limits of the paper's motor on a 24 V supply."""
+        return cls(voltage=SUPPLY_VOLTAGE, torque=RATED_TORQUE)
+
+    def items(self) -> list[tuple[str, float]]:
+        """(name, bound) of the limits that are set, in Peaks order."""
+        return [(f.name, getattr(self, f.name)) for f in fields(self)
+                if getattr(self, f.name) is not None]
+
+    def without(self, name: str) -> 'Limits':
+        """The same limits with one of them removed."""
+        return Limits(**{k: v for k, v in self.items() if k != name})
+
+    def __bool__(self) -> bool:
+        return bool(self.items())
+
+    def ratios(self, peaks: Peaks) -> dict[str, float]:
+        """peak / bound of every limit that is set (> 1 means violated)."""
+        return {name: getattr(peaks, name) / bound for name, bound in self.items()}
+
+    def worst(self, peaks: Peaks) -> tuple[Optional[str], float]:
+        """The limit with the largest peak / bound and that ratio (None, 0 if unlimited)."""
+        ratios = self.ratios(peaks)
+        if not ratios:
+            return None, 0.0
+        name = max(ratios, key=ratios.__getitem__)
+        return name, ratios[name]

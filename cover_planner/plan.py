@@ -1,0 +1,183 @@
+"""One entry point for planning: a request value in, a result value out.
+
+The planner node, the command line and the tests all call plan(); nothing
+here knows about ROS or I/O.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Optional
+
+from cover_planner.limits import Limits
+from cover_planner.optimal import best_within_limits, minimum_time, optimal_profile, \
+    shortest_duration
+from cover_planner.profile import Peaks, Profile, paper_profile
+from cover_planner.search import subsection_search
+from cover_sim.motor import MotorParameters
+
+PAPER_B = 0.302
+PAPER_DURATION = 0.2
+
+
+class Method(str, Enum):
+    """How the phase boundaries are chosen."""
+
+    OPTIMAL = 'optimal'  # least peak acceleration, closed form (optimal.py)
+    SEARCH = 'search'  # the paper's subsection search (search.py)
+    PAPER_B = 'paper_b'  # section V's symmetric family at a given b
+
+    @classmethod
+    def parse(cls, text: str) -> 'Method':
+        """Accept 'paper-b' as well as 'paper_b'; name the bad value otherwise."""
+        try:
+            return cls(str(text).replace('-', '_'))
+        except ValueError:
+            allowed = ', '.join(m.value for m in cls)
+            raise ValueError(f'unknown method {text!r} (allowed: {allowed})') from None
+
+
+class PlanStatus(Enum):
+    """Outcome codes, as ruckig's Result."""
+
+    OK = 'ok'
+    INFEASIBLE = 'infeasible'
+
+
+def _finite(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value)):
+        raise ValueError(f'{name} must be a finite number, got {value!r}')
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """A rest-to-rest move from start to target (rad) in duration (s), or as fast as the
+    limits allow when min_time is set (duration is then ignored)."""
+
+    start: float
+    target: float
+    duration: float = PAPER_DURATION
+    method: Method = Method.OPTIMAL
+    b: float = PAPER_B
+    limits: Limits = field(default_factory=Limits)
+    min_time: bool = False
+    motor: MotorParameters = field(default_factory=MotorParameters)
+
+    def __post_init__(self) -> None:
+        _finite('start angle', self.start)
+        _finite('target angle', self.target)
+        if self.target == self.start:
+            raise ValueError(f'move is zero: start and target are both {self.start!r} rad')
+        if not self.min_time:
+            _finite('duration', self.duration)
+            if self.duration <= 0.0:
+                raise ValueError(f'duration must be > 0 s, got {self.duration!r}')
+        if not isinstance(self.method, Method):
+            object.__setattr__(self, 'method', Method.parse(self.method))
+        if self.method is Method.PAPER_B and not (math.isfinite(self.b) and 0.0 < self.b <= 0.5):
+            raise ValueError(f'b must be in (0, 0.5], got {self.b!r}')
+        if self.min_time and self.method is Method.SEARCH:
+            raise ValueError('min-time mode works with methods optimal and paper_b, not search')
+
+    @property
+    def angle(self) -> float:
+        """Signed move, target - start (rad)."""
+        return self.target - self.start
+
+    def effective_limits(self) -> Limits:
+        """The limits that apply: min-time mode fills in Table I's torque and 24 V."""
+        if not self.min_time:
+            return self.limits
+        defaults = dict(Limits.table_one().items())
+        return Limits(**{**defaults, **dict(self.limits.items())})
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """The planned profile and its figures, or why there is none."""
+
+    status: PlanStatus
+    request: PlanRequest
+    profile: Optional[Profile] = None
+    peaks: Optional[Peaks] = None
+    binding_limit: Optional[str] = None
+    evaluations: int = 0
+    compute_time: float = 0.0
+    message: str = ''
+    shortest_duration: Optional[float] = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status is PlanStatus.OK
+
+
+def plan(request: PlanRequest) -> PlanResult:
+    """Plan the move; the result's status says whether the limits could be met."""
+    started = time.perf_counter()
+    limits = request.effective_limits()
+    if request.min_time:
+        profile, evaluations = _min_time(request, limits), 0
+    else:
+        profile, evaluations = _fixed_time(request, limits)
+    elapsed = time.perf_counter() - started
+    if profile is None or not _within(profile, limits, request.motor):
+        return _infeasible(request, limits, profile, elapsed)
+    peaks = profile.peaks(request.motor)
+    binding = limits.worst(peaks)[0] if request.min_time else None
+    return PlanResult(PlanStatus.OK, request, profile, peaks, binding, evaluations, elapsed,
+                      summary(profile, peaks, binding))
+
+
+def _within(profile: Profile, limits: Limits, motor: MotorParameters) -> bool:
+    return limits.worst(profile.peaks(motor))[1] <= 1.0
+
+
+def _fixed_time(request: PlanRequest, limits: Limits) -> tuple[Optional[Profile], int]:
+    theta0, theta3, t3 = request.start, request.target, request.duration
+    if request.method is Method.PAPER_B:
+        return paper_profile(theta0, theta3, t3, request.b), 1
+    if request.method is Method.SEARCH:
+        result = subsection_search(theta0, theta3, t3)
+        return result.profile, result.evaluations
+    if not limits.without('acceleration'):
+        return optimal_profile(theta0, theta3, t3), 1
+    return best_within_limits(theta0, theta3, t3, limits, request.motor), 0
+
+
+def _min_time(request: PlanRequest, limits: Limits) -> Profile:
+    if request.method is Method.PAPER_B:
+        make = lambda t3: paper_profile(request.start, request.target, t3, request.b)  # noqa
+        estimate = max(request.duration if math.isfinite(request.duration) else 0.0, 1e-3)
+        return make(shortest_duration(make, estimate, limits, request.motor))
+    return minimum_time(request.start, request.target, limits, request.motor)
+
+
+def _infeasible(request: PlanRequest, limits: Limits, profile: Optional[Profile],
+                elapsed: float) -> PlanResult:
+    """Name the limit that stops the move and the shortest duration that would meet all."""
+    fastest = _min_time(PlanRequest(request.start, request.target, request.duration,
+                                    Method.PAPER_B if request.method is Method.PAPER_B
+                                    else Method.OPTIMAL, request.b, limits, True,
+                                    request.motor), limits)
+    name = limits.worst(fastest.peaks(request.motor))[0]
+    if profile is not None:
+        name, _ = limits.worst(profile.peaks(request.motor))
+    message = (f'infeasible: the {name} limit ({getattr(limits, name):g} {UNITS[name]}) cannot '
+               f'be met in {request.duration:g} s; the shortest feasible duration is '
+               f'{fastest.t3:.6f} s')
+    return PlanResult(PlanStatus.INFEASIBLE, request, binding_limit=name, compute_time=elapsed,
+                      message=message, shortest_duration=fastest.t3)
+
+
+UNITS = {'velocity': 'rad/s', 'acceleration': 'rad/s^2', 'jerk': 'rad/s^3',
+         'voltage': 'V', 'torque': 'N m'}
+
+
+def summary(profile: Profile, peaks: Peaks, binding: Optional[str] = None) -> str:
+    """One line for people: move, duration and peak acceleration in degrees."""
+    text = (f'{math.degrees(profile.theta3 - profile.theta0):.2f} deg in {profile.t3:.4f} s, '
+            f'peak acceleration {math.degrees(peaks.acceleration):.0f} deg/s^2, '
+            f'peak voltage {peaks.voltage:.2f} V')
+    return text + (f', {binding} limit binds' if binding else '')

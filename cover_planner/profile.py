@@ -1,0 +1,213 @@
+"""The rest-to-rest profile of section II: quintic acceleration (eq. 10), linear
+cruise (eq. 11, 17) and quintic deceleration (eq. 12) phases.
+
+Everything here is pure numpy and knows nothing of ROS. A profile is fixed by
+theta0, theta3, t3 and the free parameters t1, theta1, t2 and the cruise
+velocity a11; theta2 = theta1 + a11 (t2 - t1) follows from eq. 17. Using a11
+instead of theta2 keeps the profile defined when t1 == t2 (no cruise phase).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from cover_sim.motor import MotorParameters
+
+#: derivative orders sampled by Profile.sample
+ORDERS = ('position', 'velocity', 'acceleration', 'jerk')
+
+
+def quintic_hermite(p0, v0, a0, p1, v1, a1, h):
+    """Coefficients (ascending, local time 0..h) of the quintic through two states.
+
+    Solves the 6x6 system of eq. 16 in closed form; broadcasts over arrays, so
+    the last axis of the result holds a0..a5 of each segment.
+    """
+    p0, v0, a0, p1, v1, a1, h = np.broadcast_arrays(
+        *(np.asarray(x, dtype=float) for x in (p0, v0, a0, p1, v1, a1, h)))
+    delta = p1 - p0
+    c3 = (20.0 * delta - (8.0 * v1 + 12.0 * v0) * h - (3.0 * a0 - a1) * h**2) / (2.0 * h**3)
+    c4 = (-30.0 * delta + (14.0 * v1 + 16.0 * v0) * h + (3.0 * a0 - 2.0 * a1) * h**2) / (
+        2.0 * h**4)
+    c5 = (12.0 * delta - 6.0 * (v1 + v0) * h - (a0 - a1) * h**2) / (2.0 * h**5)
+    return np.stack([p0, v0, 0.5 * a0, c3, c4, c5], axis=-1)
+
+
+def polynomial_derivatives(coeffs: np.ndarray, count: int = 4) -> np.ndarray:
+    """Stack of coefficient arrays of orders 0..count-1 along a new first axis."""
+    out = np.zeros((count,) + coeffs.shape)
+    out[0] = coeffs
+    degree = coeffs.shape[-1]
+    for order in range(1, count):
+        out[order, ..., :degree - 1] = out[order - 1, ..., 1:] * np.arange(1, degree)
+    return out
+
+
+def horner(coeffs: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Evaluate polynomials (ascending coefficients on the last axis) at tau."""
+    result = np.zeros(np.shape(tau))
+    for k in range(coeffs.shape[-1] - 1, -1, -1):
+        result = result * tau + coeffs[..., k]
+    return result
+
+
+def _padding_products(degree: int) -> np.ndarray:
+    """Matrices that multiply a polynomial of degree k by (s - 2)^(degree - k).
+
+    The extra roots at s = 2 lie outside (0, 1), so every row can share one
+    companion-matrix size; entry k serves polynomials of degree k.
+    """
+    products = np.zeros((degree + 1, degree + 1, degree + 1))
+    for k in range(degree + 1):
+        factor = np.poly1d([1.0, -2.0]) ** (degree - k)
+        ascending = factor.coeffs[::-1]
+        for j in range(k + 1):
+            products[k, j:j + ascending.size, j] = ascending
+    return products
+
+
+_PADDING = _padding_products(4)
+
+
+def _critical_values(polys: np.ndarray) -> np.ndarray:
+    """Largest |p(s)| of each row over the real roots of p'(s) in (0, 1).
+
+    Rows hold ascending coefficients in s, degree <= 5. Trailing coefficients
+    of p' below 1e-12 of its largest count as zero; p' is then padded to
+    degree 4 with roots outside (0, 1), so one batched eigenvalue call of
+    companion matrices serves every row. Roots that are complex or outside
+    (0, 1) are replaced by s = 0, an end point the caller considers anyway.
+    """
+    width = 5
+    derivative = np.zeros((len(polys), width))
+    derivative[:, :polys.shape[1] - 1] = polys[:, 1:] * np.arange(1, polys.shape[1])
+    scale = np.max(np.abs(derivative), axis=1, keepdims=True)
+    significant = np.abs(derivative) > 1e-12 * np.where(scale > 0.0, scale, 1.0)
+    degree = np.where(significant.any(axis=1),
+                      width - 1 - np.argmax(significant[:, ::-1], axis=1), 0)
+    trimmed = np.where(np.arange(width) <= degree[:, None], derivative, 0.0)
+    trimmed[degree == 0] = (1.0, 0.0, 0.0, 0.0, 0.0)
+    padded = np.einsum('rij,rj->ri', _PADDING[degree], trimmed)
+    companion = np.zeros((len(polys), width - 1, width - 1))
+    companion[:, 1:, :-1] = np.eye(width - 2)
+    companion[:, :, -1] = -padded[:, :-1] / padded[:, -1:]
+    roots = np.linalg.eigvals(companion)
+    inside = (np.abs(roots.imag) <= 1e-9) & (roots.real > 0.0) & (roots.real < 1.0)
+    points = np.where(inside, roots.real, 0.0)
+    return np.max(np.abs(horner(polys[:, None, :], points)), axis=1)
+
+
+def peak_abs(coeffs: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    """Largest |p(tau)| over 0 <= tau <= width of each piece, from the roots of p'.
+
+    coeffs has shape (..., pieces, degree + 1) and the result the leading
+    shape. Exact up to root-finding round-off: the candidates are the piece
+    ends and the real roots of p' inside each piece, found in the normalised
+    time s = tau / width, where the coefficients are well scaled.
+    """
+    degree = coeffs.shape[-1]
+    normalised = coeffs * widths[:, None] ** np.arange(degree)
+    flat = normalised.reshape(-1, degree)
+    ends = np.maximum(np.abs(flat[:, 0]), np.abs(flat.sum(axis=1)))
+    per_piece = np.maximum(ends, _critical_values(flat))
+    return per_piece.reshape(normalised.shape[:-1]).max(axis=-1)
+
+
+class Samples(NamedTuple):
+    """Position (rad), velocity (rad/s), acceleration (rad/s^2) and jerk (rad/s^3)."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+
+
+class Peaks(NamedTuple):
+    """Largest magnitudes along a profile, SI units."""
+
+    velocity: float
+    acceleration: float
+    jerk: float
+    voltage: float
+    torque: float
+
+
+@dataclass(frozen=True)
+class Profile:
+    """One accel/cruise/decel profile; times are relative to its start (t0 = 0)."""
+
+    theta0: float
+    theta3: float
+    t1: float
+    theta1: float
+    t2: float
+    cruise_velocity: float
+    t3: float
+    _derivatives: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        values = (self.theta0, self.theta3, self.t1, self.theta1, self.t2,
+                  self.cruise_velocity, self.t3)
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError(f'profile parameters must be finite, got {values!r}')
+        if not 0.0 < self.t1 <= self.t2 < self.t3:
+            raise ValueError(
+                f'need 0 < t1 <= t2 < t3, got t1={self.t1!r}, t2={self.t2!r}, t3={self.t3!r}')
+        v = self.cruise_velocity
+        accel = quintic_hermite(self.theta0, 0.0, 0.0, self.theta1, v, 0.0, self.t1)
+        cruise = np.array([self.theta1, v, 0.0, 0.0, 0.0, 0.0])
+        decel = quintic_hermite(self.theta2, v, 0.0, self.theta3, 0.0, 0.0, self.t3 - self.t2)
+        object.__setattr__(self, '_derivatives',
+                           polynomial_derivatives(np.stack([accel, cruise, decel])))
+
+    @property
+    def theta2(self) -> float:
+        """Angle at the start of deceleration, eq. 17."""
+        return self.theta1 + self.cruise_velocity * (self.t2 - self.t1)
+
+    @property
+    def boundaries(self) -> np.ndarray:
+        """Phase boundary times t0, t1, t2, t3."""
+        return np.array([0.0, self.t1, self.t2, self.t3])
+
+    @property
+    def widths(self) -> np.ndarray:
+        """Durations of the acceleration, cruise and deceleration phases."""
+        return np.diff(self.boundaries)
+
+    def coefficients(self, order: int = 0) -> np.ndarray:
+        """(3, 6) ascending coefficients of each phase's d^order theta / dt^order."""
+        return self._derivatives[order]
+
+    def evaluate(self, t, order: int = 0) -> np.ndarray:
+        """d^order theta/dt^order at times t (any shape); at rest outside [0, t3]."""
+        t = np.asarray(t, dtype=float)
+        clipped = np.clip(t, 0.0, self.t3)
+        phase = np.clip(np.searchsorted(self.boundaries, clipped, side='right') - 1, 0, 2)
+        tau = clipped - self.boundaries[phase]
+        value = horner(self._derivatives[order][phase], tau)
+        if order > 0:
+            value = np.where((t < 0.0) | (t > self.t3), 0.0, value)
+        return value
+
+    def sample(self, t) -> Samples:
+        """Position, velocity, acceleration and jerk at times t."""
+        return Samples(*(self.evaluate(t, order) for order in range(len(ORDERS))))
+
+    def peaks(self, motor: MotorParameters = MotorParameters()) -> Peaks:
+        """Peak |velocity|, |acceleration|, |jerk|, |voltage| and |torque|, analytically."""
+        vel, acc, jerk = self._derivatives[1], self._derivatives[2], self._derivatives[3]
+        stacked = np.stack([vel, acc, jerk, motor.voltage(vel, acc), motor.torque(vel, acc)])
+        return Peaks(*(float(x) for x in peak_abs(stacked, self.widths)))
+
+
+def paper_profile(theta0: float, theta3: float, t3: float, b: float) -> Profile:
+    """Section V's symmetric family: t1 = b t3, t2 = t3 - t1, theta1 = v t1 / 2."""
+    if not (math.isfinite(b) and 0.0 < b <= 0.5):
+        raise ValueError(f'b must be in (0, 0.5], got {b!r}')
+    t1 = b * t3
+    velocity = (theta3 - theta0) / (t3 - t1)
+    return Profile(theta0, theta3, t1, theta0 + 0.5 * velocity * t1, t3 - t1, velocity, t3)

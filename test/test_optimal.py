@@ -1,0 +1,177 @@
+"""The true optimum (closed form), the optimum under limits, and min-time mode."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+from scipy import optimize
+
+from cover_planner.limits import Limits
+from cover_planner.optimal import (OPTIMAL_PEAK_FACTOR, best_within_limits, minimum_time,
+                                   optimal_profile)
+from cover_planner.plan import Method, PlanRequest, PlanStatus, plan
+from cover_planner.profile import Profile, paper_profile
+from cover_planner.search import subsection_search
+from cover_sim.motor import MotorParameters
+
+MOVE = math.radians(120.0)
+MOTOR = MotorParameters()
+angles = st.floats(-2 * math.pi, 2 * math.pi)
+durations = st.floats(0.01, 10.0)
+moves = st.tuples(angles, angles).filter(lambda m: abs(m[1] - m[0]) > 1e-3)
+
+
+def free_profile(x, theta0, theta3, t3):
+    """Any member of the four-parameter family: t1, t3 - t2, theta1 and a11, normalised."""
+    t1, tail, theta1, rho = x
+    if not (0 < t1 and 0 < tail and t1 + tail <= 1):
+        return None
+    move = theta3 - theta0
+    return Profile(theta0, theta3, t1 * t3, theta0 + theta1 * move, (1 - tail) * t3,
+                   rho * move / t3, t3)
+
+
+def free_minimum(theta0, theta3, t3, starts):
+    """Nelder-Mead over the free family from fixed starts: an oracle, not the product."""
+    def peak(x):
+        p = free_profile(x, theta0, theta3, t3)
+        return math.inf if p is None else p.peaks().acceleration
+    return min(optimize.minimize(peak, s, method='Nelder-Mead',
+                                 options={'xatol': 1e-10, 'fatol': 1e-6, 'maxiter': 4000}).fun
+               for s in starts)
+
+
+def test_closed_form_optimum_for_the_paper_case():
+    profile = optimal_profile(0.0, MOVE, 0.2)
+    peak = math.degrees(profile.peaks().acceleration)
+    assert peak == pytest.approx(17280.0, rel=1e-12)
+    assert peak <= 17400.0
+    assert math.degrees(paper_profile(0, MOVE, 0.2, 0.302).peaks().acceleration) / peak \
+        == pytest.approx(1.2354, abs=1e-4)
+    assert profile.t1 == profile.t2 == 0.1
+    assert math.degrees(profile.cruise_velocity) == pytest.approx(1100.0, rel=1e-12)
+
+
+def test_no_asymmetric_profile_beats_the_closed_form():
+    """Multi-start local search over all four free parameters, asymmetric starts included."""
+    starts = [(0.3, 0.3, 0.2, 1.4), (0.1, 0.4, 0.05, 1.3), (0.45, 0.2, 0.4, 1.6),
+              (0.2, 0.45, 0.1, 1.7), (0.49, 0.49, 0.5, 1.8)]
+    found = free_minimum(0.0, MOVE, 0.2, starts)
+    assert found >= optimal_profile(0.0, MOVE, 0.2).peaks().acceleration * (1 - 1e-9)
+    assert math.degrees(found) == pytest.approx(17280.0, rel=1e-4)
+
+
+@settings(max_examples=200, deadline=None)
+@given(moves, durations)
+def test_optimum_beats_the_paper_and_respects_the_physical_bound(move, t3):
+    theta0, theta3 = move
+    d = abs(theta3 - theta0)
+    best = optimal_profile(theta0, theta3, t3).peaks().acceleration
+    assert best == pytest.approx(OPTIMAL_PEAK_FACTOR * d / t3**2, rel=1e-9)
+    assert best <= paper_profile(theta0, theta3, t3, 0.302).peaks().acceleration
+    assert best >= 4.0 * d / t3**2
+    velocity = optimal_profile(theta0, theta3, t3).evaluate(np.linspace(0, t3, 501), 1)
+    assert np.all(velocity * np.sign(theta3 - theta0) >= -1e-12 * d / t3)
+
+
+@settings(max_examples=15, deadline=None)
+@given(moves, durations)
+def test_optimum_never_worse_than_the_subsection_search(move, t3):
+    theta0, theta3 = move
+    found = subsection_search(theta0, theta3, t3, max_rounds=3).profile.peaks().acceleration
+    assert optimal_profile(theta0, theta3, t3).peaks().acceleration <= found
+
+
+def test_velocity_cap_forces_a_cruise_phase_and_holds_exactly():
+    cap = 15.0
+    profile = best_within_limits(0.0, MOVE, 0.2, Limits(velocity=cap), MOTOR)
+    peaks = profile.peaks(MOTOR)
+    assert profile.t2 - profile.t1 > 0.01
+    assert peaks.velocity <= cap
+    assert peaks.velocity == pytest.approx(cap, rel=1e-8)
+    assert math.degrees(peaks.acceleration) < math.degrees(
+        paper_profile(0, MOVE, 0.2, 0.302).peaks().acceleration)
+
+
+def test_limited_optimum_is_a_local_optimum_of_the_free_family():
+    """No nearby member of the four-parameter family within the limit has a lower peak."""
+    limits = Limits(voltage=10.0)
+    profile = best_within_limits(0.0, MOVE, 0.2, limits, MOTOR)
+    x0 = np.array([profile.t1 / 0.2, 1 - profile.t2 / 0.2, profile.theta1 / MOVE,
+                   profile.cruise_velocity * 0.2 / MOVE])
+    best = profile.peaks(MOTOR).acceleration
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        candidate = free_profile(x0 + rng.normal(scale=2e-3, size=4), 0.0, MOVE, 0.2)
+        if candidate is not None and candidate.peaks(MOTOR).voltage <= 10.0:
+            assert candidate.peaks(MOTOR).acceleration >= best * (1 - 2e-3)
+
+
+def test_infeasible_limit_is_named_with_the_shortest_feasible_duration():
+    result = plan(PlanRequest(0.0, MOVE, 0.2, limits=Limits(torque=1.0)))
+    assert result.status is PlanStatus.INFEASIBLE
+    assert result.binding_limit == 'torque'
+    assert 'torque' in result.message and '0.2068' in result.message
+    assert result.shortest_duration == pytest.approx(0.206837, abs=1e-6)
+    fast = plan(PlanRequest(0.0, MOVE, result.shortest_duration, limits=Limits(torque=1.0)))
+    assert fast.ok and fast.peaks.torque <= 1.0
+
+
+def test_acceleration_limit_below_the_optimum_is_infeasible():
+    limit = math.radians(17000.0)
+    result = plan(PlanRequest(0.0, MOVE, 0.2, limits=Limits(acceleration=limit)))
+    assert result.status is PlanStatus.INFEASIBLE and result.binding_limit == 'acceleration'
+    # min-time locates the shape on sampled peaks: its documented precision is 1e-6
+    assert result.shortest_duration == pytest.approx(
+        math.sqrt(OPTIMAL_PEAK_FACTOR * MOVE / limit), rel=1e-6)
+    assert result.shortest_duration >= math.sqrt(OPTIMAL_PEAK_FACTOR * MOVE / limit)
+
+
+def test_min_time_with_table_one_defaults_beats_the_paper():
+    result = plan(PlanRequest(0.0, MOVE, min_time=True))
+    assert result.ok and result.binding_limit == 'torque'
+    assert result.profile.t3 < 0.2
+    assert result.profile.t3 == pytest.approx(0.18353203, rel=1e-6)
+    assert result.peaks.torque <= 1.27
+    assert result.peaks.torque == pytest.approx(1.27, rel=1e-9)
+    assert result.peaks.voltage <= 24.0
+
+
+def test_min_time_paper_b_is_slower_than_optimal():
+    paper = plan(PlanRequest(0.0, MOVE, method=Method.PAPER_B, min_time=True))
+    best = plan(PlanRequest(0.0, MOVE, min_time=True))
+    assert paper.ok and paper.peaks.torque == pytest.approx(1.27, rel=1e-9)
+    assert best.profile.t3 < paper.profile.t3
+
+
+limit_values = st.fixed_dictionaries({}, optional={
+    'velocity': st.floats(2.0, 60.0), 'acceleration': st.floats(50.0, 2000.0),
+    'jerk': st.floats(1e3, 1e6), 'voltage': st.floats(5.0, 48.0),
+    'torque': st.floats(0.2, 3.0)})
+
+
+@settings(max_examples=40, deadline=None)
+@given(moves, limit_values)
+def test_min_time_results_meet_every_limit_with_one_active(move, limits):
+    limits = Limits(**limits) if limits else Limits.table_one()
+    profile = minimum_time(move[0], move[1], limits, MOTOR)
+    ratios = limits.ratios(profile.peaks(MOTOR))
+    assert max(ratios.values()) <= 1.0
+    assert max(ratios.values()) == pytest.approx(1.0, rel=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(moves, durations, limit_values)
+def test_fixed_time_with_limits_meets_them_or_says_why(move, t3, limits):
+    limits = Limits(**limits)
+    result = plan(PlanRequest(move[0], move[1], t3, limits=limits))
+    if result.ok:
+        assert max(limits.ratios(result.peaks).values(), default=0.0) <= 1.0
+        assert result.peaks.acceleration <= \
+            optimal_profile(move[0], move[1], t3).peaks().acceleration * (1 + 1e-9) or \
+            bool(limits.without('acceleration'))
+    else:
+        assert result.binding_limit in dict(limits.items())
+        assert result.shortest_duration > 0
+        assert plan(PlanRequest(move[0], move[1], result.shortest_duration * (1 + 1e-6),
+                                limits=limits)).ok
