@@ -23,6 +23,10 @@ setup(
     entry_points={
         'console_scripts': [
             'cover-plan = cover_planner.cli:main',
+            'planner = cover_planner.planner_node:main',
+            'controller = cover_planner.controller_node:main',
+            'sim = cover_sim.sim_node:main',
+            'cover-demo = cover_planner.demo:main',
         ],
     },
 )

@@ -139,7 +139,7 @@ def write_csv(path: str, result: PlanResult) -> None:
     columns = np.column_stack([t, *motion, motor.voltage(motion.velocity, motion.acceleration),
                                motor.torque(motion.velocity, motion.acceleration)])
     header = 't_s,position_rad,velocity_rad_s,acceleration_rad_s2,jerk_rad_s3,voltage_v,torque_nm'
-    np.savetxt(path, columns, delimiter=',', header=header, comments='', fmt='%.12g')
+    np.savetxt(path, columns, delimiter=',', header=header, comments='', fmt='%.17g')
 
 
 def write_plot(path: str, result: PlanResult) -> None:

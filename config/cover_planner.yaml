@@ -1,0 +1,55 @@
+# Example parameters for the three nodes (SI units: rad, s, V, N m).
+# ros2 run cover_planner planner --ros-args --params-file config/cover_planner.yaml
+planner:
+  ros__parameters:
+    joint_name: cover_joint
+    open_position: 2.0943951023931953   # 120 deg
+    closed_position: 0.0
+    duration: 0.2
+    method: optimal                     # optimal | search | paper_b
+    b: 0.302
+    max_velocity: 0.0                   # 0 = no limit
+    max_acceleration: 0.0
+    max_jerk: 0.0
+    max_voltage: 0.0
+    max_torque: 0.0
+    min_time: false                     # true: shortest move within Table I torque and 24 V
+    sample_period: 0.0                  # 0 = points at the phase boundaries only
+    goal_tolerance: 0.001
+    rest_velocity: 0.05
+
+controller:
+  ros__parameters:
+    joint_name: cover_joint
+    rate_hz: 1000.0
+    kp: 324.6753246753247               # V/rad     poles of 92.4/(s(s+54.4)) + PID at -100 (triple)
+    ki: 10822.510822510822              # V/(rad s)
+    kd: 2.658008658008658               # V s/rad
+    max_voltage: 24.0
+    feedforward: true
+    motor_gain: 1.70
+    motor_time_constant: 0.0184
+    predict_feedback: true
+    feedback_timeout: 0.02
+    path_tolerance: 0.1
+    goal_tolerance: 0.00017
+    goal_time: 0.5
+    start_tolerance: 0.02
+
+sim:
+  ros__parameters:
+    joint_name: cover_joint
+    motor_gain: 1.70
+    motor_time_constant: 0.0184
+    inertia: 0.0035442
+    damping: 0.00007403
+    load_gain: 0.0
+    load_torque: 0.0
+    initial_position: 0.0
+    rate_hz: 1000.0
+    max_voltage: 24.0
+    command_timeout: 0.05
+    position_noise: 0.0
+    noise_seed: 1
+    time_mode: realtime                 # realtime | simulated
+    step_timeout: 0.05

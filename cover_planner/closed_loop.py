@@ -1,0 +1,195 @@
+"""The three nodes and a client in one process and one executor, for the demo and the tests.
+
+A client node calls cover/open and cover/close as any other node would and
+records joint_states, the trajectory, the voltage commands and the motion
+status. Each ClosedLoop has its own rclpy Context, so several can live in
+one test session without sharing anything.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+from rclpy.time import Time
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from cover_planner import messages
+from cover_planner.controller_node import Controller
+from cover_planner.planner_node import Planner
+from cover_sim.sim_node import Sim
+
+TERMINAL = ('succeeded', 'aborted')
+
+
+@dataclass
+class Recording:
+    """What the client saw, SI units, times on the client's clock (s)."""
+
+    states: list[tuple[float, float, float, float]] = field(default_factory=list)
+    voltages: list[tuple[float, float]] = field(default_factory=list)
+    statuses: list[dict[str, str]] = field(default_factory=list)
+    trajectories: list[JointTrajectory] = field(default_factory=list)
+
+
+class Client(Node):
+    """Calls the services and records the topics, as a user's node would."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('cover_client', **kwargs)
+        self.recording = Recording()
+        self.triggers = {name: self.create_client(Trigger, f'cover/{name}')
+                        for name in ('open', 'close')}
+        self.create_subscription(JointState, messages.JOINT_STATES_TOPIC, self._on_state,
+                                 qos_profile_sensor_data)
+        self.create_subscription(Float64, messages.VOLTAGE_TOPIC, self._on_voltage,
+                                 messages.NEWEST)
+        self.create_subscription(DiagnosticStatus, messages.STATUS_TOPIC, self._on_status,
+                                 messages.LATCHED)
+        self.create_subscription(JointTrajectory, messages.TRAJECTORY_TOPIC,
+                                 self.recording.trajectories.append, messages.LATCHED)
+
+    def now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_state(self, message: JointState) -> None:
+        stamp = Time.from_msg(message.header.stamp).nanoseconds * 1e-9
+        self.recording.states.append((stamp, message.position[0], message.velocity[0],
+                                      message.effort[0]))
+
+    def _on_voltage(self, message: Float64) -> None:
+        self.recording.voltages.append((self.now(), message.data))
+
+    def _on_status(self, message: DiagnosticStatus) -> None:
+        values = {kv.key: kv.value for kv in message.values}
+        values.update(message=message.message, received=repr(self.now()))
+        self.recording.statuses.append(values)
+
+
+def overrides(values: dict[str, Any]) -> list[Parameter]:
+    return [Parameter(name, value=value) for name, value in values.items()]
+
+
+class ClosedLoop:
+    """planner + controller + sim + client in one executor; simulated time by default."""
+
+    def __init__(self, time_mode: str = 'simulated', domain_id: Optional[int] = None,
+                 planner: Optional[dict] = None, controller: Optional[dict] = None,
+                 sim: Optional[dict] = None) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        sim_time = {'use_sim_time': time_mode == 'simulated'}
+        self.sim = Sim(context=self.context,
+                       parameter_overrides=overrides({'time_mode': time_mode, **(sim or {})}))
+        self.controller = Controller(context=self.context, parameter_overrides=overrides(
+            {**sim_time, **(controller or {})}))
+        self.planner = Planner(context=self.context,
+                               parameter_overrides=overrides({**sim_time, **(planner or {})}))
+        self.client = Client(context=self.context, parameter_overrides=overrides(sim_time))
+        self.executor = SingleThreadedExecutor(context=self.context)
+        for node in self.nodes:
+            self.executor.add_node(node)
+
+    @property
+    def nodes(self) -> tuple[Node, ...]:
+        return (self.sim, self.controller, self.planner, self.client)
+
+    def spin_until(self, done, wall_timeout: float) -> bool:
+        """Spin until done() or wall_timeout seconds of wall time; True if done."""
+        deadline = time.monotonic() + wall_timeout
+        while not done():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.01)
+        return True
+
+    def call(self, name: str, wall_timeout: float = 10.0) -> Trigger.Response:
+        client = self.client.triggers[name]
+        if not self.spin_until(client.service_is_ready, wall_timeout):
+            raise TimeoutError(f'service cover/{name} not available')
+        if not self.spin_until(lambda: bool(self.client.recording.states), wall_timeout):
+            raise TimeoutError('no joint_states')
+        future = client.call_async(Trigger.Request())
+        if not self.spin_until(future.done, wall_timeout):
+            raise TimeoutError(f'cover/{name} did not answer')
+        return future.result()
+
+    def wait_for_end(self, after: int, wall_timeout: float = 60.0) -> dict[str, str]:
+        """The first terminal status after the first `after` statuses."""
+        statuses = self.client.recording.statuses
+
+        def ended():
+            return any(s['state'] in TERMINAL for s in statuses[after:])
+
+        if not self.spin_until(ended, wall_timeout):
+            raise TimeoutError(f'no terminal motion status; last: {statuses[-1:]}')
+        return next(s for s in statuses[after:] if s['state'] in TERMINAL)
+
+    def run_for(self, seconds: float, wall_timeout: float = 60.0) -> None:
+        """Spin until the client's clock has advanced by seconds."""
+        end = self.client.now() + seconds
+        self.spin_until(lambda: self.client.now() >= end, wall_timeout)
+
+    def move(self, name: str, settle: float = 0.1) -> 'MoveReport':
+        """Call cover/<name>, wait for the motion to end, settle, and report."""
+        recording = self.client.recording
+        after = len(recording.statuses)
+        response = self.call(name)
+        if not response.success:
+            return MoveReport(response, None, None, math.nan, [])
+        status = self.wait_for_end(after)
+        start = next(float(s['received']) for s in recording.statuses[after:]
+                     if s['state'] == 'moving')
+        trajectory = recording.trajectories[-1]
+        duration = trajectory.points[-1].time_from_start
+        end = start + duration.sec + duration.nanosec * 1e-9
+        self.spin_until(lambda: self.client.now() >= end + settle, 60.0)
+        return MoveReport(response, status, trajectory, start, list(recording.states))
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        for node in self.nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@dataclass
+class MoveReport:
+    """One open or close: the answer, the final status and what was measured."""
+
+    response: Trigger.Response
+    status: Optional[dict[str, str]]
+    trajectory: Optional[JointTrajectory]
+    start: float
+    states: list[tuple[float, float, float, float]]
+
+    def value(self, key: str) -> float:
+        return float(self.status[key])
+
+    @property
+    def goal(self) -> float:
+        return self.trajectory.points[-1].positions[0]
+
+    def measured(self, after: float = 0.0) -> np.ndarray:
+        """Rows t (from the motion's start), position, velocity, effort."""
+        rows = np.array(self.states)
+        rows[:, 0] -= self.start
+        return rows[rows[:, 0] >= after]
+
+    def final_error(self, at: float) -> float:
+        """|goal - position| at the sample nearest to `at` s after the start."""
+        rows = self.measured()
+        return abs(self.goal - rows[np.argmin(np.abs(rows[:, 0] - at)), 1])
+

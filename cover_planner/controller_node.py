@@ -1,0 +1,281 @@
+"""controller: follows cover/joint_trajectory with the paper's PID (eq. 29) at a fixed rate.
+
+Feedback is predicted forward over its age with the motor model and the
+voltage last sent, so a sample that is one period old (sim and controller in
+one executor, or transport delay) does not cost a period of phase lag.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Optional
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from rclpy.time import Time
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from trajectory_msgs.msg import JointTrajectory
+
+from cover_planner import messages
+from cover_planner.node_params import Param, Settings
+from cover_planner.pid import IncrementalPid, PidGains
+from cover_planner.trajectory import PointTrajectory
+from cover_sim.motor import MotorParameters
+
+DEFAULT_GAINS = PidGains()
+
+PARAMS = [
+    Param('joint_name', 'cover_joint', 'joint to control'),
+    Param('rate_hz', 1000.0, 'control rate (Hz)', 1.0, 10000.0),
+    Param('kp', DEFAULT_GAINS.kp, 'proportional gain Kp of eq. 28 (V/rad)', 0.0, 1e6),
+    Param('ki', DEFAULT_GAINS.ki, 'integral gain Ki of eq. 28 (V/(rad s))', 0.0, 1e8),
+    Param('kd', DEFAULT_GAINS.kd, 'derivative gain Kd of eq. 28 (V s/rad)', 0.0, 1e4),
+    Param('max_voltage', 24.0, 'output clamp (V)', 0.0, 1000.0, low_open=True),
+    Param('feedforward', True, 'add u_ff = (omega_ref + Tm alpha_ref)/K1; false = pure PID'),
+    Param('motor_gain', 1.70, 'K1 of the model for feedforward and prediction (rad/(V s))',
+          0.0, 1e3, low_open=True),
+    Param('motor_time_constant', 0.0184, 'Tm of the model (s)', 0.0, 10.0, low_open=True),
+    Param('predict_feedback', True, 'propagate feedback over its age with the model'),
+    Param('feedback_timeout', 0.02, 'abort and command 0 V when feedback is older (s)',
+          0.0, 10.0, low_open=True),
+    Param('path_tolerance', 0.1, 'abort when |planned - measured| exceeds this (rad)',
+          0.0, 10.0, low_open=True),
+    Param('goal_tolerance', 1.7e-4, 'succeed within this of the last point (rad)',
+          0.0, 1.0, low_open=True),
+    Param('goal_time', 0.5, 'time after the end to reach goal_tolerance (s)', 0.0, 60.0),
+    Param('start_tolerance', 0.02, 'refuse a trajectory starting farther from the measured '
+                                   'position (rad)', 0.0, 10.0, low_open=True),
+]
+
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
+
+@dataclass
+class _Feedback:
+    position: float
+    velocity: float
+    stamp: Time
+    received: Time
+
+
+@dataclass
+class _Motion:
+    points: PointTrajectory
+    start: Time
+    max_error: float = 0.0
+    final_error: float = math.nan
+    periods: int = 0
+    late_periods: int = 0
+
+
+class Controller(Node):
+    """idle -> moving -> succeeded | aborted, publishing a voltage every period."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('controller', **kwargs)
+        self._started_ns = time.time_ns()
+        self._feedback: Optional[_Feedback] = None
+        self._motion: Optional[_Motion] = None
+        self._state = 'idle'
+        self._command = 0.0
+        self._hold: Optional[float] = None  # position held after success
+        self._timer = None
+        self._last_tick: Optional[float] = None
+        self._warned: set[str] = set()
+        self.settings = Settings(self, PARAMS, self._apply)
+        self._voltage = self.create_publisher(Float64, messages.VOLTAGE_TOPIC, messages.NEWEST)
+        self._status = self.create_publisher(DiagnosticStatus, messages.STATUS_TOPIC,
+                                             messages.LATCHED)
+        self.create_subscription(JointState, messages.JOINT_STATES_TOPIC, self._on_joint_state,
+                                 qos_profile_sensor_data)
+        self.create_subscription(JointTrajectory, messages.TRAJECTORY_TOPIC,
+                                 self._on_trajectory, messages.LATCHED)
+        self._publish_status(OK, 'waiting for a trajectory')
+
+    # settings -------------------------------------------------------------------------
+    def _apply(self, values: dict[str, Any]) -> None:
+        gains = PidGains(values['kp'], values['ki'], values['kd'], values['max_voltage'])
+        period = 1.0 / values['rate_hz']
+        self._model = MotorParameters(gain=values['motor_gain'],
+                                      time_constant=values['motor_time_constant'])
+        self._pid = IncrementalPid(gains, period)
+        self._period = period
+        if self._timer is None or self._timer.timer_period_ns != int(period * 1e9):
+            if self._timer is not None:
+                self.destroy_timer(self._timer)
+            self._timer = self.create_timer(period, self._on_tick)
+
+    # inputs ---------------------------------------------------------------------------
+    def _on_joint_state(self, message: JointState) -> None:
+        name = self.settings['joint_name']
+        if name not in message.name:
+            return
+        index = list(message.name).index(name)
+        if index >= len(message.position) or index >= len(message.velocity):
+            self._warn_once('feedback', f'joint_states without position/velocity for {name!r}')
+            return
+        position, velocity = float(message.position[index]), float(message.velocity[index])
+        if not (math.isfinite(position) and math.isfinite(velocity)):
+            self._warn_once('feedback', f'non-finite feedback ignored: {position}, {velocity}')
+            return
+        stamp = Time.from_msg(message.header.stamp, clock_type=self.get_clock().clock_type)
+        if self._feedback is not None and stamp < self._feedback.stamp:
+            self._warn_once('order', 'feedback stamped earlier than the last one ignored')
+            return
+        self._feedback = _Feedback(position, velocity, stamp, self.get_clock().now())
+        if self._motion is not None and self._state == 'moving':
+            t = (stamp - self._motion.start).nanoseconds * 1e-9
+            if 0.0 <= t <= self._motion.points.duration:
+                error = abs(float(self._motion.points.sample(t)[0]) - position)
+                self._motion.max_error = max(self._motion.max_error, error)
+
+    def _on_trajectory(self, message: JointTrajectory, info) -> None:
+        try:
+            points = messages.from_message(message, self.settings['joint_name'])
+            self._check_start(points, info)
+        except ValueError as error:
+            self._refuse(str(error))
+            return
+        start = self.get_clock().now()
+        if message.header.stamp.sec or message.header.stamp.nanosec:
+            start = Time.from_msg(message.header.stamp, clock_type=self.get_clock().clock_type)
+        self._motion = _Motion(points, start)
+        self._hold = None
+        self._pid.reset()
+        self._state = 'moving'
+        self._publish_status(OK, f'following {len(points.times)} points over '
+                                 f'{points.duration:.4f} s')
+
+    def _check_start(self, points: PointTrajectory, info) -> None:
+        source = info.get('source_timestamp', 0) if isinstance(info, dict) else 0
+        if source and source < self._started_ns:
+            raise ValueError('trajectory was published before this controller started: '
+                             'not replayed')
+        if self._feedback is None:
+            raise ValueError('no feedback on joint_states yet')
+        if self._state == 'moving':
+            raise ValueError('a motion is running: wait for it to end')
+        distance = abs(points.positions[0] - self._feedback.position)
+        if distance > self.settings['start_tolerance']:
+            raise ValueError(f'first point {points.positions[0]:.6g} rad is {distance:.3g} rad '
+                             f'from the measured position {self._feedback.position:.6g} rad')
+
+    def _refuse(self, reason: str) -> None:
+        self.get_logger().error(f'trajectory refused: {reason}')
+        if self._state != 'moving':
+            self._state = 'aborted'
+            self._hold = None
+        self._publish_status(ERROR, f'trajectory refused: {reason}')
+
+    # the control period ----------------------------------------------------------------
+    def _on_tick(self) -> None:
+        now = self.get_clock().now()
+        self._count_lateness()
+        command = self._control(now)
+        if not math.isfinite(command):
+            self._abort(f'non-finite command {command!r}')
+            command = 0.0
+        self._command = command
+        self._voltage.publish(Float64(data=float(command)))
+
+    def _control(self, now: Time) -> float:
+        feedback = self._feedback
+        active = self._state == 'moving' or self._hold is not None
+        if not active:
+            return 0.0
+        timeout = self.settings['feedback_timeout']
+        if feedback is None or (now - feedback.received).nanoseconds * 1e-9 > timeout:
+            if self._state == 'moving':
+                self._abort(f'feedback older than feedback_timeout {timeout:g} s')
+            return 0.0
+        position = self._predicted_position(feedback, now)
+        if self._hold is not None:
+            return self._pid.update(self._hold - position)
+        return self._follow(self._motion, now, position)
+
+    def _follow(self, motion: _Motion, now: Time, position: float) -> float:
+        settings = self.settings.values
+        t = (now - motion.start).nanoseconds * 1e-9
+        motion.periods += 1
+        reference = float(motion.points.sample(t)[0])
+        error = reference - position
+        if abs(error) > settings['path_tolerance'] and t <= motion.points.duration:
+            self._abort(f'path error {error:.4g} rad above path_tolerance')
+            return 0.0
+        feedforward = 0.0
+        if settings['feedforward']:
+            _, velocity, acceleration = motion.points.sample(t + 0.5 * self._period)
+            feedforward = float(self._model.voltage(velocity, acceleration))
+        command = self._pid.update(error, feedforward)
+        if t >= motion.points.duration:
+            goal = float(motion.points.positions[-1])
+            if abs(goal - position) <= settings['goal_tolerance']:
+                motion.final_error = goal - position
+                self._hold = goal
+                self._set_state('succeeded', OK, f'within {settings["goal_tolerance"]:g} rad '
+                                                 f'of the goal')
+            elif t > motion.points.duration + settings['goal_time']:
+                motion.final_error = goal - position
+                self._abort(f'goal not reached within goal_time: error {goal - position:.4g} rad')
+                return 0.0
+        return command
+
+    def _predicted_position(self, feedback: _Feedback, now: Time) -> float:
+        age = (now - feedback.stamp).nanoseconds * 1e-9
+        if not self.settings['predict_feedback'] or age <= 0.0 or age > 2.5 * self._period:
+            return feedback.position
+        a_d, b_d = self._model.discretise(age)
+        return float((a_d @ np.array([feedback.position, feedback.velocity]))[0]
+                     + b_d[0] * self._command)
+
+    def _count_lateness(self) -> None:
+        """Wall-clock periods over 1.5x nominal while moving (realtime only)."""
+        if self.get_clock().ros_time_is_active:
+            return
+        tick = time.perf_counter()
+        if self._last_tick is not None and self._motion is not None and self._state == 'moving':
+            if tick - self._last_tick > 1.5 * self._period:
+                self._motion.late_periods += 1
+        self._last_tick = tick
+
+    # status -----------------------------------------------------------------------------
+    def _abort(self, reason: str) -> None:
+        self.get_logger().error(f'motion aborted: {reason}')
+        self._hold = None
+        self._pid.reset()
+        self._set_state('aborted', ERROR, reason)
+
+    def _set_state(self, state: str, level: bytes, message: str) -> None:
+        self._state = state
+        self._publish_status(level, message)
+
+    def _publish_status(self, level: bytes, message: str) -> None:
+        motion = self._motion
+        values = {'state': self._state,
+                  'goal_position_rad': repr(float(motion.points.positions[-1])) if motion else 'nan',
+                  'final_error_rad': repr(motion.final_error) if motion else 'nan',
+                  'max_tracking_error_rad': repr(motion.max_error) if motion else 'nan',
+                  'late_periods': motion.late_periods if motion else 0,
+                  'control_periods': motion.periods if motion else 0}
+        self._status.publish(messages.status_message(level, self.get_name(), message, values))
+
+    def _warn_once(self, key: str, text: str) -> None:
+        """Bad feedback can arrive at 1 kHz: say each kind of problem once."""
+        if key not in self._warned:
+            self._warned.add(key)
+            self.get_logger().warning(text)
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    try:
+        rclpy.spin(Controller())
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        rclpy.try_shutdown()

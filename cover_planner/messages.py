@@ -1,0 +1,60 @@
+"""Conversions between ROS messages and the pure types; the one place that knows both."""
+from __future__ import annotations
+
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from cover_planner.trajectory import PointTrajectory
+
+TRAJECTORY_TOPIC = 'cover/joint_trajectory'
+STATUS_TOPIC = 'cover/motion_status'
+VOLTAGE_TOPIC = 'cover/voltage_command'
+JOINT_STATES_TOPIC = 'joint_states'
+OPEN_SERVICE = 'cover/open'
+CLOSE_SERVICE = 'cover/close'
+
+#: reliable, transient local, depth 1: a late joiner gets the last trajectory / status
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: reliable, depth 1: commands and feedback, newest wins
+NEWEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def duration_msg(seconds: float) -> Duration:
+    whole = int(seconds // 1)
+    return Duration(sec=whole, nanosec=min(int(round((seconds - whole) * 1e9)), 999_999_999))
+
+
+def to_message(points: PointTrajectory, joint_name: str) -> JointTrajectory:
+    """header.stamp stays zero: the controller starts the trajectory on receipt."""
+    message = JointTrajectory(joint_names=[joint_name])
+    for t, p, v, a in zip(points.times, points.positions, points.velocities,
+                          points.accelerations):
+        message.points.append(JointTrajectoryPoint(
+            positions=[float(p)], velocities=[float(v)], accelerations=[float(a)],
+            time_from_start=duration_msg(float(t))))
+    return message
+
+
+def from_message(message: JointTrajectory, joint_name: str) -> PointTrajectory:
+    """The points for joint_name, or ValueError saying why the message is refused."""
+    if list(message.joint_names) != [joint_name]:
+        raise ValueError(f'joint_names must be [{joint_name!r}], got {list(message.joint_names)!r}')
+    columns = {'positions': [], 'velocities': [], 'accelerations': []}
+    times = []
+    for index, point in enumerate(message.points):
+        for name, values in columns.items():
+            field = getattr(point, name)
+            if len(field) != 1:
+                raise ValueError(f'point {index} has {len(field)} {name} for 1 joint')
+            values.append(float(field[0]))
+        times.append(point.time_from_start.sec + point.time_from_start.nanosec * 1e-9)
+    return PointTrajectory(times, columns['positions'], columns['velocities'],
+                           columns['accelerations'])
+
+
+def status_message(level: bytes, name: str, message: str, values: dict) -> DiagnosticStatus:
+    return DiagnosticStatus(level=level, name=name, message=message,
+                            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])

@@ -1,0 +1,139 @@
+"""planner: serves cover/open and cover/close, publishes the planned cover/joint_trajectory."""
+from __future__ import annotations
+
+import math
+from typing import Any, Optional
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from cover_planner import messages
+from cover_planner.limits import Limits
+from cover_planner.node_params import Param, Settings
+from cover_planner.plan import Method, PlanRequest, plan
+from cover_planner.trajectory import profile_points
+
+PENDING_GRACE = 1.0  # s past a published motion's end without word from the controller
+LIMIT_NAMES = ('velocity', 'acceleration', 'jerk', 'voltage', 'torque')
+LIMIT_UNITS = ('rad/s', 'rad/s^2', 'rad/s^3', 'V', 'N m')
+
+PARAMS = [
+    Param('joint_name', 'cover_joint', 'joint the trajectory is for'),
+    Param('open_position', math.radians(120.0), 'open position (rad)', -4 * math.pi, 4 * math.pi),
+    Param('closed_position', 0.0, 'closed position (rad)', -4 * math.pi, 4 * math.pi),
+    Param('duration', 0.2, 'move duration t3 (s), unless min_time', 0.0, 60.0, low_open=True),
+    Param('method', 'optimal', 'how phase boundaries are chosen',
+          choices=tuple(m.value for m in Method)),
+    Param('b', 0.302, 't1/t3 for method paper_b', 0.0, 0.5, low_open=True),
+    *[Param(f'max_{name}', 0.0, f'peak |{name}| limit ({unit}); 0 = none', 0.0, None)
+      for name, unit in zip(LIMIT_NAMES, LIMIT_UNITS)],
+    Param('min_time', False, 'plan the shortest move within the limits (Table I torque and '
+                             '24 V unless given)'),
+    Param('sample_period', 0.0, 'extra points every this many s; 0 = phase boundaries only',
+          0.0, 1.0),
+    Param('goal_tolerance', 1e-3, 'refuse a request already this close to its target (rad)',
+          0.0, 1.0),
+    Param('rest_velocity', 0.05, 'refuse a request while the joint moves faster (rad/s)',
+          0.0, 100.0, low_open=True),
+]
+
+
+class Planner(Node):
+    """Plans from the measured position when asked; one trajectory per accepted request."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('planner', **kwargs)
+        self._position: Optional[float] = None
+        self._velocity = 0.0
+        self._motion_state = 'idle'
+        self._pending_until = None  # published, not yet confirmed by the controller
+        self.settings = Settings(self, PARAMS, self._check)
+        self._publisher = self.create_publisher(JointTrajectory, messages.TRAJECTORY_TOPIC,
+                                                messages.LATCHED)
+        self.create_subscription(JointState, messages.JOINT_STATES_TOPIC, self._on_joint_state,
+                                 qos_profile_sensor_data)
+        self.create_subscription(DiagnosticStatus, messages.STATUS_TOPIC, self._on_status,
+                                 messages.LATCHED)
+        self.create_service(Trigger, messages.OPEN_SERVICE,
+                            lambda request, response: self._serve('open_position', response))
+        self.create_service(Trigger, messages.CLOSE_SERVICE,
+                            lambda request, response: self._serve('closed_position', response))
+
+    @staticmethod
+    def _check(values: dict[str, Any]) -> None:
+        """Refuse settings that could never plan (ValueError names the value)."""
+        _limits(values)
+        if values['open_position'] == values['closed_position']:
+            raise ValueError(f'open_position and closed_position are both '
+                             f'{values["open_position"]!r} rad')
+        if values['min_time'] and values['method'] == Method.SEARCH.value:
+            raise ValueError('min_time works with methods optimal and paper_b, not search')
+
+    def _on_joint_state(self, message: JointState) -> None:
+        name = self.settings['joint_name']
+        if name not in message.name:
+            return
+        index = list(message.name).index(name)
+        if index < len(message.position) and math.isfinite(message.position[index]):
+            self._position = float(message.position[index])
+            velocity = message.velocity[index] if index < len(message.velocity) else 0.0
+            self._velocity = float(velocity) if math.isfinite(velocity) else math.inf
+
+    def _on_status(self, message: DiagnosticStatus) -> None:
+        values = {kv.key: kv.value for kv in message.values}
+        self._motion_state = values.get('state', self._motion_state)
+        if self._motion_state != 'idle':
+            self._pending_until = None
+
+    def _serve(self, target_name: str, response: Trigger.Response) -> Trigger.Response:
+        response.success, response.message = self._plan_and_publish(target_name)
+        log = self.get_logger().info if response.success else self.get_logger().warning
+        log(f'{target_name.split("_")[0]} request: {response.message}')
+        return response
+
+    def _plan_and_publish(self, target_name: str) -> tuple[bool, str]:
+        values = self.settings.values
+        target = values[target_name]
+        if self._position is None:
+            return False, f'no joint state received yet for {values["joint_name"]!r}'
+        pending = self._pending_until is not None and self.get_clock().now() < self._pending_until
+        if self._motion_state == 'moving' or pending or \
+                abs(self._velocity) > values['rest_velocity']:
+            return False, (f'a motion is still running (state {self._motion_state}, velocity '
+                           f'{self._velocity:.3g} rad/s); request again when it has ended')
+        if abs(target - self._position) <= values['goal_tolerance']:
+            return False, (f'already at {target_name} {target:.6g} rad (measured '
+                           f'{self._position:.6g} rad)')
+        request = PlanRequest(start=self._position, target=target, duration=values['duration'],
+                              method=Method(values['method']), b=values['b'],
+                              limits=_limits(values), min_time=values['min_time'])
+        result = plan(request)
+        if not result.ok:
+            return False, result.message
+        points = profile_points(result.profile, values['sample_period'])
+        self._publisher.publish(messages.to_message(points, values['joint_name']))
+        # busy until the controller reports on it, or the motion would have ended
+        self._pending_until = self.get_clock().now() + Duration(
+            seconds=result.profile.t3 + PENDING_GRACE)
+        return True, result.message
+
+
+def _limits(values: dict[str, Any]) -> Limits:
+    return Limits(**{name: values[f'max_{name}'] for name in LIMIT_NAMES
+                     if values[f'max_{name}'] > 0.0})
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    try:
+        rclpy.spin(Planner())
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        rclpy.try_shutdown()

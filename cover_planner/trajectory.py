@@ -1,0 +1,111 @@
+"""Trajectories as timed points, the way joint_trajectory_controller sees them.
+
+A profile becomes points at its phase boundaries (and optionally every
+sample period) carrying position, velocity and acceleration; between points
+a quintic Hermite rebuilds it exactly, because each phase is a polynomial of
+degree <= 5. Pure numpy; the ROS message conversion is in messages.py.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cover_planner.profile import Profile, horner, polynomial_derivatives, quintic_hermite
+
+#: joint_trajectory_controller rejects a last point that moves faster than this
+REST_EPSILON = float(np.finfo(float).eps)
+#: builtin_interfaces/Duration counts whole nanoseconds
+TIME_RESOLUTION = 1e-9
+
+
+@dataclass(frozen=True)
+class PointTrajectory:
+    """Points (times from start in s, rad, rad/s, rad/s^2) of one joint, validated."""
+
+    times: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+
+    def __post_init__(self) -> None:
+        arrays = [np.asarray(a, dtype=float) for a in
+                  (self.times, self.positions, self.velocities, self.accelerations)]
+        for name, value in zip(('times', 'positions', 'velocities', 'accelerations'), arrays):
+            object.__setattr__(self, name, value)
+        problem = _problem(*arrays)
+        if problem:
+            raise ValueError(problem)
+        heights = np.diff(self.times)
+        coeffs = quintic_hermite(self.positions[:-1], self.velocities[:-1],
+                                 self.accelerations[:-1], self.positions[1:],
+                                 self.velocities[1:], self.accelerations[1:], heights)
+        object.__setattr__(self, '_derivatives', polynomial_derivatives(coeffs, 3))
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity and acceleration at times t; first point before the start,
+        the last point (at rest) after the end."""
+        t = np.asarray(t, dtype=float)
+        if len(self.times) == 1:
+            shape = np.shape(t)
+            return (np.full(shape, self.positions[0]), np.zeros(shape), np.zeros(shape))
+        clipped = np.clip(t, self.times[0], self.times[-1])
+        segment = np.clip(np.searchsorted(self.times, clipped, side='right') - 1,
+                          0, len(self.times) - 2)
+        tau = clipped - self.times[segment]
+        values = [horner(self._derivatives[k][segment], tau) for k in range(3)]
+        outside = (t < self.times[0]) | (t > self.times[-1])
+        return values[0], np.where(outside, 0.0, values[1]), np.where(outside, 0.0, values[2])
+
+
+def _problem(times, positions, velocities, accelerations) -> str:
+    """Why joint_trajectory_controller would refuse these points, or ''."""
+    sizes = {len(times), len(positions), len(velocities), len(accelerations)}
+    if len(sizes) != 1:
+        return (f'field sizes differ: {len(times)} times, {len(positions)} positions, '
+                f'{len(velocities)} velocities, {len(accelerations)} accelerations')
+    if len(times) == 0:
+        return 'trajectory has no points'
+    for name, values in (('time_from_start', times), ('positions', positions),
+                         ('velocities', velocities), ('accelerations', accelerations)):
+        if not np.all(np.isfinite(values)):
+            return f'{name} holds a non-finite value: {values[~np.isfinite(values)][0]!r}'
+    if times[0] < 0.0:
+        return f'time_from_start must not be negative, got {times[0]!r}'
+    steps = np.diff(times)
+    if np.any(steps <= 0.0):
+        index = int(np.argmax(steps <= 0.0)) + 1
+        return (f'time_from_start not strictly increasing at point {index}: '
+                f'{times[index - 1]!r} then {times[index]!r}')
+    if abs(velocities[-1]) > REST_EPSILON or abs(accelerations[-1]) > REST_EPSILON:
+        return (f'last point is not at rest: velocity {velocities[-1]!r}, '
+                f'acceleration {accelerations[-1]!r}')
+    return ''
+
+
+def profile_points(profile: Profile, sample_period: float = 0.0,
+                   resolution: float = TIME_RESOLUTION) -> PointTrajectory:
+    """Points at t0, t1, t2, t3 (t1 once when t1 == t2), plus every sample_period if > 0.
+
+    Times are rounded to resolution (a message's Duration holds whole
+    nanoseconds) and the profile is sampled at the rounded times, so what a
+    receiver interpolates is the profile itself. The last point is exactly
+    at theta3 with velocity and acceleration 0.0.
+    """
+    if not (math.isfinite(sample_period) and sample_period >= 0.0):
+        raise ValueError(f'sample_period must be finite and >= 0, got {sample_period!r}')
+    times = list(profile.boundaries)
+    if sample_period > 0.0:
+        times.extend(np.arange(1, math.ceil(profile.t3 / sample_period)) * sample_period)
+    ticks = np.unique(np.round(np.array(times) / resolution))
+    times = ticks * resolution
+    motion = profile.sample(times)
+    positions, velocities, accelerations = (motion.position.copy(), motion.velocity.copy(),
+                                            motion.acceleration.copy())
+    positions[-1], velocities[-1], accelerations[-1] = profile.theta3, 0.0, 0.0
+    return PointTrajectory(times, positions, velocities, accelerations)

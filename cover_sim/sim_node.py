@@ -1,0 +1,161 @@
+"""sim: the motor of eq. 23-26 as a node, stepped by zero-order hold, publishing joint_states.
+
+realtime mode steps on a wall-clock timer, as hardware would. simulated
+mode owns /clock: it publishes the state at t_k, waits until the
+controller's command for that step arrives (or step_timeout of wall time
+passes), then steps to t_k+1, so the closed loop is deterministic and runs
+as fast as the machine allows.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Optional
+
+import numpy as np
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock as ClockMessage
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from cover_planner import messages
+from cover_planner.node_params import Param, Settings
+from cover_sim.motor import MotorModel, MotorParameters
+
+PARAMS = [
+    Param('joint_name', 'cover_joint', 'joint name in joint_states'),
+    Param('motor_gain', 1.70, 'K1 (rad/(V s))', 0.0, 1e3, low_open=True),
+    Param('motor_time_constant', 0.0184, 'Tm (s)', 0.0, 10.0, low_open=True),
+    Param('inertia', 35.442e-4, 'rotor inertia J (kg m^2), for the effort', 0.0, 10.0,
+          low_open=True),
+    Param('damping', 7.403e-5, 'viscous friction f (N m s/rad), for the effort', 0.0, 10.0),
+    Param('load_gain', 0.0, 'K2 of eq. 23 (rad/(N m s))', 0.0, 1e4),
+    Param('load_torque', 0.0, 'constant load torque Mc (N m)', -100.0, 100.0),
+    Param('initial_position', 0.0, 'position at start (rad)', -4 * math.pi, 4 * math.pi),
+    Param('rate_hz', 1000.0, 'integration and publishing rate (Hz)', 1.0, 10000.0),
+    Param('max_voltage', 24.0, 'supply: commands are clamped to +- this (V)', 0.0, 1000.0,
+          low_open=True),
+    Param('command_timeout', 0.05, 'no command for this long -> 0 V (s)', 0.0, 10.0,
+          low_open=True),
+    Param('position_noise', 0.0, 'standard deviation of measured position noise (rad)',
+          0.0, 1.0),
+    Param('noise_seed', 1, 'seed of the position noise', 0, 2**31 - 1),
+    Param('time_mode', 'realtime', 'realtime or simulated (publishes /clock)',
+          choices=('realtime', 'simulated')),
+    Param('step_timeout', 0.05, 'simulated mode: wall time to wait for a command (s)',
+          0.0, 10.0, low_open=True),
+]
+
+
+class Sim(Node):
+    """Holds the last (clamped, finite) voltage and integrates the plant exactly."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('sim', **kwargs)
+        self._model: Optional[MotorModel] = None
+        self._timer = None
+        self._voltage = 0.0
+        self._command_time = None  # when the held voltage arrived, in the sim's time
+        self._awaiting = False
+        self._warned: set[str] = set()
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._last_publish = self._wall.now()
+        self.settings = Settings(self, PARAMS, self._apply)
+        self._states = self.create_publisher(JointState, messages.JOINT_STATES_TOPIC,
+                                             qos_profile_sensor_data)
+        self._clock = self.create_publisher(ClockMessage, '/clock', 10)
+        self.create_subscription(Float64, messages.VOLTAGE_TOPIC, self._on_command,
+                                 messages.NEWEST)
+        self._publish()
+
+    def _apply(self, values: dict[str, Any]) -> None:
+        params = MotorParameters(values['motor_gain'], values['motor_time_constant'],
+                                 values['inertia'], values['damping'], values['load_gain'])
+        period = 1.0 / values['rate_hz']
+        if self._model is None:
+            self._model = MotorModel(params, period, position=values['initial_position'])
+            self._sim_time = 0
+            self._rng = np.random.default_rng(values['noise_seed'])
+        elif (params, period) != (self._model.params, self._model.period):
+            self._model = MotorModel(params, period, self._model.position, self._model.velocity)
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        if values['time_mode'] == 'simulated':
+            self._timer = self.create_timer(values['step_timeout'], self._on_step_timeout,
+                                            clock=self._wall)
+        else:
+            self._timer = self.create_timer(period, self._step_and_publish)
+        self._mode = values['time_mode']
+
+    # time -------------------------------------------------------------------------------
+    def _now(self) -> Time:
+        if self._mode == 'simulated':
+            return Time(nanoseconds=self._sim_time)
+        return self.get_clock().now()
+
+    def _on_command(self, message: Float64) -> None:
+        voltage = message.data
+        limit = self.settings['max_voltage']
+        if not math.isfinite(voltage):
+            self._warn_once('nan', f'non-finite voltage {voltage!r} treated as 0 V')
+            voltage = 0.0
+        elif abs(voltage) > limit:
+            self._warn_once('clamp', f'voltage {voltage:g} V clamped to +-{limit:g} V')
+        self._voltage = min(max(voltage, -limit), limit)
+        self._command_time = self._now()
+        if self._mode == 'simulated' and self._awaiting:
+            self._step_and_publish()
+
+    def _on_step_timeout(self) -> None:
+        waited = (self._wall.now() - self._last_publish).nanoseconds * 1e-9
+        if self._awaiting and waited >= 0.99 * self.settings['step_timeout']:
+            self._step_and_publish()
+
+    def _step_and_publish(self) -> None:
+        model = self._model
+        self._awaiting = False
+        model.step(self._held_voltage(), self.settings['load_torque'])
+        self._sim_time += int(round(model.period * 1e9))
+        self._publish()
+
+    def _held_voltage(self) -> float:
+        timeout = self.settings['command_timeout']
+        if self._command_time is None:
+            return 0.0
+        if (self._now() - self._command_time).nanoseconds * 1e-9 > timeout:
+            if self._voltage != 0.0:
+                self.get_logger().warning(f'no command for {timeout:g} s: 0 V')
+            self._voltage = 0.0
+        return self._voltage
+
+    def _publish(self) -> None:
+        now = self._now()
+        model = self._model
+        noise = self.settings['position_noise']
+        measured = model.position + (self._rng.normal(0.0, noise) if noise > 0.0 else 0.0)
+        state = JointState(name=[self.settings['joint_name']], position=[measured],
+                           velocity=[model.velocity], effort=[model.torque()])
+        state.header.stamp = now.to_msg()
+        self._states.publish(state)
+        if self._mode == 'simulated':
+            self._clock.publish(ClockMessage(clock=now.to_msg()))
+            self._awaiting = True
+            self._last_publish = self._wall.now()
+
+    def _warn_once(self, key: str, text: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            self.get_logger().warning(text)
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    try:
+        rclpy.spin(Sim())
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        rclpy.try_shutdown()
