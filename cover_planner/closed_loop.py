@@ -150,8 +150,7 @@ class ClosedLoop:
         if not response.success:
             return MoveReport(response, None, None, math.nan, [])
         status = self.wait_for_end(after)
-        start = next(float(s['received']) for s in recording.statuses[after:]
-                     if s['state'] == 'moving')
+        start = float(status['trajectory_start_s'])
         trajectory = recording.trajectories[-1]
         duration = trajectory.points[-1].time_from_start
         end = start + duration.sec + duration.nanosec * 1e-9

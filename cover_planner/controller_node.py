@@ -260,6 +260,7 @@ class Controller(Node):
                   'goal_position_rad': repr(float(motion.points.positions[-1])) if motion else 'nan',
                   'final_error_rad': repr(motion.final_error) if motion else 'nan',
                   'max_tracking_error_rad': repr(motion.max_error) if motion else 'nan',
+                  'trajectory_start_s': repr(motion.start.nanoseconds * 1e-9) if motion else 'nan',
                   'late_periods': motion.late_periods if motion else 0,
                   'control_periods': motion.periods if motion else 0}
         self._status.publish(messages.status_message(level, self.get_name(), message, values))

@@ -264,7 +264,8 @@ def feasible_edge(excess: Callable[[float], float], inside: float, outside: floa
 
 def shortest_duration(make: Callable[[float], Profile], estimate: float, limits: Limits,
                       motor: MotorParameters) -> float:
-    """Least t3 at which make(t3) meets every limit exactly, searched near estimate.
+    """Least t3 at which make(t3) meets every limit exactly, searched near estimate,
+    rounded up to whole nanoseconds.
 
     Assumes the worst peak/limit ratio falls with t3, which holds for
     rest-to-rest shapes scaled in time.
@@ -281,7 +282,12 @@ def shortest_duration(make: Callable[[float], Profile], estimate: float, limits:
         high *= 1.1
     if not (excess(low) > 0.0 >= excess(high)):
         raise ArithmeticError(f'no duration bracket near {estimate!r} s for {limits!r}')
-    return feasible_edge(excess, high, low)
+    t3 = feasible_edge(excess, high, low)
+    # a message's Duration counts whole nanoseconds: end on that grid, on the feasible side
+    on_grid = math.ceil(t3 * 1e9) / 1e9
+    while excess(on_grid) > 0.0:
+        on_grid += 1e-9
+    return on_grid
 
 
 def minimum_time(theta0: float, theta3: float, limits: Limits,

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cover_planner.profile import Profile, horner, polynomial_derivatives, quintic_hermite
+from cover_planner.profile import Profile, horner, peak_abs, polynomial_derivatives, \
+    quintic_hermite
 
 #: joint_trajectory_controller rejects a last point that moves faster than this
 REST_EPSILON = float(np.finfo(float).eps)
@@ -46,6 +47,12 @@ class PointTrajectory:
     @property
     def duration(self) -> float:
         return float(self.times[-1])
+
+    def peak_acceleration(self) -> float:
+        """Largest |acceleration| of the interpolated trajectory, from the roots of jerk."""
+        if len(self.times) == 1:
+            return 0.0
+        return float(peak_abs(self._derivatives[2], np.diff(self.times)))
 
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity and acceleration at times t; first point before the start,
@@ -93,8 +100,10 @@ def profile_points(profile: Profile, sample_period: float = 0.0,
     """Points at t0, t1, t2, t3 (t1 once when t1 == t2), plus every sample_period if > 0.
 
     Times are rounded to resolution (a message's Duration holds whole
-    nanoseconds) and the profile is sampled at the rounded times, so what a
-    receiver interpolates is the profile itself. The last point is exactly
+    nanoseconds) and the profile is sampled at the rounded times. The jerk
+    jumps at the knots, so a rounded knot costs jerk * (rounding) in the
+    acceleration there: planning puts t3 on the nanosecond grid (see
+    optimal.shortest_duration), which keeps the rebuilt profile within 1e-9. The last point is exactly
     at theta3 with velocity and acceleration 0.0.
     """
     if not (math.isfinite(sample_period) and sample_period >= 0.0):
@@ -102,8 +111,7 @@ def profile_points(profile: Profile, sample_period: float = 0.0,
     times = list(profile.boundaries)
     if sample_period > 0.0:
         times.extend(np.arange(1, math.ceil(profile.t3 / sample_period)) * sample_period)
-    ticks = np.unique(np.round(np.array(times) / resolution))
-    times = ticks * resolution
+    times = np.unique(np.round(np.array(times) / resolution)) * resolution
     motion = profile.sample(times)
     positions, velocities, accelerations = (motion.position.copy(), motion.velocity.copy(),
                                             motion.acceleration.copy())
