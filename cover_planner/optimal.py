@@ -34,7 +34,8 @@ import numpy as np
 from scipy import optimize
 
 from cover_planner.limits import Limits
-from cover_planner.profile import Profile, polynomial_derivatives, quintic_hermite, horner
+from cover_planner.profile import TIME_RESOLUTION, Profile, horner, on_time_grid, polynomial_derivatives, \
+    quintic_hermite
 from cover_sim.motor import MotorParameters
 
 #: a11 over the acceleration phase's mean velocity at the optimum (derivation above)
@@ -52,9 +53,16 @@ POLISH_SAMPLES = 1025
 
 def symmetric_profile(theta0: float, theta3: float, t3: float,
                       eta: float, rho: float) -> Profile:
-    """t1 = eta t3, t2 = t3 - t1, a11 = rho (theta3 - theta0) / t3, mirror-image phases."""
+    """t1 = eta t3, t2 = t3 - t1, a11 = rho (theta3 - theta0) / t3, mirror-image phases.
+
+    With a cruise phase, t1 is put on the nanosecond grid (profile.on_time_grid).
+    """
     move = theta3 - theta0
-    t1 = eta * t3
+    if eta >= 0.5:
+        # no cruise: the jerk is continuous at t1 = t2, so t1 needs no grid
+        t1 = 0.5 * t3
+    else:
+        t1 = min(on_time_grid(eta * t3), math.floor(0.5 * t3 / TIME_RESOLUTION) * TIME_RESOLUTION)
     velocity = rho * move / t3
     theta1 = theta0 + 0.5 * (move - velocity * (t3 - 2.0 * t1))
     return Profile(theta0, theta3, t1, theta1, t3 - t1, velocity, t3)
@@ -284,9 +292,9 @@ def shortest_duration(make: Callable[[float], Profile], estimate: float, limits:
         raise ArithmeticError(f'no duration bracket near {estimate!r} s for {limits!r}')
     t3 = feasible_edge(excess, high, low)
     # a message's Duration counts whole nanoseconds: end on that grid, on the feasible side
-    on_grid = math.ceil(t3 * 1e9) / 1e9
+    on_grid = math.ceil(t3 / TIME_RESOLUTION) * TIME_RESOLUTION
     while excess(on_grid) > 0.0:
-        on_grid += 1e-9
+        on_grid = on_time_grid(on_grid + TIME_RESOLUTION)
     return on_grid
 
 

@@ -14,7 +14,7 @@ from typing import Optional
 from cover_planner.limits import Limits
 from cover_planner.optimal import best_within_limits, minimum_time, optimal_profile, \
     shortest_duration
-from cover_planner.profile import Peaks, Profile, paper_profile
+from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, on_time_grid, paper_profile
 from cover_planner.search import subsection_search
 from cover_sim.motor import MotorParameters
 
@@ -53,8 +53,9 @@ def _finite(name: str, value: float) -> None:
 
 @dataclass(frozen=True)
 class PlanRequest:
-    """A rest-to-rest move from start to target (rad) in duration (s), or as fast as the
-    limits allow when min_time is set (duration is then ignored)."""
+    """A rest-to-rest move from start to target (rad) in duration (s, rounded to whole
+    nanoseconds as a Duration message holds it), or as fast as the limits allow when
+    min_time is set (duration is then ignored)."""
 
     start: float
     target: float
@@ -72,8 +73,9 @@ class PlanRequest:
             raise ValueError(f'move is zero: start and target are both {self.start!r} rad')
         if not self.min_time:
             _finite('duration', self.duration)
-            if self.duration <= 0.0:
-                raise ValueError(f'duration must be > 0 s, got {self.duration!r}')
+            if self.duration < TIME_RESOLUTION:
+                raise ValueError(f'duration must be >= 1 ns, got {self.duration!r}')
+            object.__setattr__(self, 'duration', on_time_grid(self.duration))
         if not isinstance(self.method, Method):
             object.__setattr__(self, 'method', Method.parse(self.method))
         if self.method is Method.PAPER_B and not (math.isfinite(self.b) and 0.0 < self.b <= 0.5):

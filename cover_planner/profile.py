@@ -18,6 +18,19 @@ from cover_sim.motor import MotorParameters
 
 #: derivative orders sampled by Profile.sample
 ORDERS = ('position', 'velocity', 'acceleration', 'jerk')
+#: builtin_interfaces/Duration counts whole nanoseconds
+TIME_RESOLUTION = 1e-9
+
+
+def on_time_grid(t: float) -> float:
+    """t rounded to whole nanoseconds.
+
+    The planned families put their phase boundaries on this grid, so that the
+    profile a trajectory message carries is exactly the one planned: the jerk
+    jumps at t1, t2 and t3, and a boundary moved by rounding would shift the
+    acceleration there by jerk * rounding.
+    """
+    return round(t / TIME_RESOLUTION) * TIME_RESOLUTION
 
 
 def quintic_hermite(p0, v0, a0, p1, v1, a1, h):
@@ -205,9 +218,10 @@ class Profile:
 
 
 def paper_profile(theta0: float, theta3: float, t3: float, b: float) -> Profile:
-    """Section V's symmetric family: t1 = b t3, t2 = t3 - t1, theta1 = v t1 / 2."""
+    """Section V's symmetric family: t1 = b t3, t2 = t3 - t1, theta1 = v t1 / 2
+    (t1 on the nanosecond grid)."""
     if not (math.isfinite(b) and 0.0 < b <= 0.5):
         raise ValueError(f'b must be in (0, 0.5], got {b!r}')
-    t1 = b * t3
+    t1 = on_time_grid(b * t3)
     velocity = (theta3 - theta0) / (t3 - t1)
     return Profile(theta0, theta3, t1, theta0 + 0.5 * velocity * t1, t3 - t1, velocity, t3)

@@ -19,7 +19,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from cover_planner.profile import Profile, paper_profile
+from cover_planner.profile import Profile, on_time_grid, paper_profile
 
 PAPER_STEPS = (0.1, 0.01, 0.001)
 PAPER_START_B = 0.21
@@ -105,7 +105,7 @@ def subsection_search(theta0: float, theta3: float, t3: float, b: float = PAPER_
     def make(x: np.ndarray) -> Optional[Profile]:
         if not 0.0 < x[0] < x[2] < 1.0:
             return None
-        t1, t2 = x[0] * t3, x[2] * t3
+        t1, t2 = on_time_grid(x[0] * t3), on_time_grid(x[2] * t3)
         theta1, theta2 = theta0 + x[1] * move, theta0 + x[3] * move
         return Profile(theta0, theta3, t1, theta1, t2, (theta2 - theta1) / (t2 - t1), t3)
 

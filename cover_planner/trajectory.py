@@ -12,13 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cover_planner.profile import Profile, horner, peak_abs, polynomial_derivatives, \
+from cover_planner.profile import TIME_RESOLUTION, Profile, horner, peak_abs, polynomial_derivatives, \
     quintic_hermite
 
 #: joint_trajectory_controller rejects a last point that moves faster than this
 REST_EPSILON = float(np.finfo(float).eps)
-#: builtin_interfaces/Duration counts whole nanoseconds
-TIME_RESOLUTION = 1e-9
 
 
 @dataclass(frozen=True)
@@ -97,20 +95,25 @@ def _problem(times, positions, velocities, accelerations) -> str:
 
 def profile_points(profile: Profile, sample_period: float = 0.0,
                    resolution: float = TIME_RESOLUTION) -> PointTrajectory:
-    """Points at t0, t1, t2, t3 (t1 once when t1 == t2), plus every sample_period if > 0.
+    """Points at t0, t1, t2, t3 (t1 once when t1 == t2), plus every sample_period if > 0
+    (except within half a period of those).
 
     Times are rounded to resolution (a message's Duration holds whole
-    nanoseconds) and the profile is sampled at the rounded times. The jerk
-    jumps at the knots, so a rounded knot costs jerk * (rounding) in the
-    acceleration there: planning puts t3 on the nanosecond grid (see
-    optimal.shortest_duration), which keeps the rebuilt profile within 1e-9. The last point is exactly
+    nanoseconds) and the profile is sampled at the rounded times. Planned
+    profiles have their boundaries on that grid already (profile.on_time_grid),
+    so the points rebuild them exactly. The last point is exactly
     at theta3 with velocity and acceleration 0.0.
     """
     if not (math.isfinite(sample_period) and sample_period >= 0.0):
         raise ValueError(f'sample_period must be finite and >= 0, got {sample_period!r}')
     times = list(profile.boundaries)
     if sample_period > 0.0:
-        times.extend(np.arange(1, math.ceil(profile.t3 / sample_period)) * sample_period)
+        samples = np.arange(1, math.ceil(profile.t3 / sample_period)) * sample_period
+        # a point just beside a boundary adds nothing and makes a segment so short that
+        # its quintic loses digits to cancellation: keep half a period away
+        gap = np.min(np.abs(samples[:, None] - profile.boundaries[None, :]), axis=1) \
+            if samples.size else samples
+        times.extend(samples[gap >= 0.5 * sample_period])
     times = np.unique(np.round(np.array(times) / resolution)) * resolution
     motion = profile.sample(times)
     positions, velocities, accelerations = (motion.position.copy(), motion.velocity.copy(),

@@ -21,11 +21,14 @@ durations = st.floats(0.01, 10.0)
 moves = st.tuples(angles, angles).filter(lambda m: abs(m[1] - m[0]) > 1e-3)
 
 
-def grid_slack(t3):
-    """How far below a limit the nanosecond-rounded duration may leave the binding peak:
-    a peak scales at most as t3^-3, so rounding up by <= 1 ns (plus brentq's 1e-15
-    tolerance) lowers it by at most 3 (1 ns + 1e-15) / t3."""
-    return 3.0 * (1e-9 + 1e-15) / t3 + 1e-12
+def grid_slack(profile):
+    """How far below a limit nanosecond rounding may leave the binding peak.
+
+    t3 rounds up to whole nanoseconds and so does t1 with a cruise phase; a peak
+    scales at most as t3^-3 and moves with t1 as (t1 +- 1 ns)^-3, so it may sit up
+    to 3 ns / t3 + 3 ns / t1 (relative) below the limit.
+    """
+    return 3.0 * 1e-9 / profile.t3 + 3.0 * 1e-9 / profile.t1 + 1e-12
 
 
 def free_profile(x, theta0, theta3, t3):
@@ -140,14 +143,14 @@ def test_min_time_with_table_one_defaults_beats_the_paper():
     assert result.profile.t3 < 0.2
     assert result.profile.t3 == pytest.approx(0.18353203, rel=1e-6)
     assert result.peaks.torque <= 1.27
-    assert 1.0 - result.peaks.torque / 1.27 <= grid_slack(result.profile.t3)
+    assert 1.0 - result.peaks.torque / 1.27 <= grid_slack(result.profile)
     assert result.peaks.voltage <= 24.0
 
 
 def test_min_time_paper_b_is_slower_than_optimal():
     paper = plan(PlanRequest(0.0, MOVE, method=Method.PAPER_B, min_time=True))
     best = plan(PlanRequest(0.0, MOVE, min_time=True))
-    assert paper.ok and 1.0 - paper.peaks.torque / 1.27 <= grid_slack(paper.profile.t3)
+    assert paper.ok and 1.0 - paper.peaks.torque / 1.27 <= grid_slack(paper.profile)
     assert best.profile.t3 < paper.profile.t3
 
 
@@ -164,7 +167,7 @@ def test_min_time_results_meet_every_limit_with_one_active(move, limits):
     profile = minimum_time(move[0], move[1], limits, MOTOR)
     ratios = limits.ratios(profile.peaks(MOTOR))
     assert max(ratios.values()) <= 1.0
-    assert 1.0 - max(ratios.values()) <= grid_slack(profile.t3)
+    assert 1.0 - max(ratios.values()) <= grid_slack(profile)
 
 
 @settings(max_examples=40, deadline=None)
