@@ -27,6 +27,7 @@ controller:
     kd: 2.658008658008658               # V s/rad
     max_voltage: 24.0
     feedforward: true
+    derivative: velocity                # velocity | difference (eq. 29 as printed)
     motor_gain: 1.70
     motor_time_constant: 0.0184
     predict_feedback: true

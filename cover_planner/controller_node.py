@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from dataclasses import dataclass
 from typing import Any, Optional
 
@@ -15,19 +16,20 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
 from cover_planner import messages
+from cover_planner.node_main import run
 from cover_planner.node_params import Param, Settings
 from cover_planner.pid import IncrementalPid, PidGains
 from cover_planner.trajectory import PointTrajectory
 from cover_sim.motor import MotorParameters
 
 DEFAULT_GAINS = PidGains()
+SENT_HISTORY = 64  # voltages remembered for the prediction: 64 periods cover the timeout
 
 PARAMS = [
     Param('joint_name', 'cover_joint', 'joint to control'),
@@ -40,6 +42,9 @@ PARAMS = [
     Param('motor_gain', 1.70, 'K1 of the model for feedforward and prediction (rad/(V s))',
           0.0, 1e3, low_open=True),
     Param('motor_time_constant', 0.0184, 'Tm of the model (s)', 0.0, 10.0, low_open=True),
+    Param('derivative', 'velocity', 'D term from the velocity error (robust to timing jitter), '
+                                    "or from eq. 29's second difference of the error",
+          choices=('difference', 'velocity')),
     Param('predict_feedback', True, 'propagate feedback over its age with the model'),
     Param('feedback_timeout', 0.02, 'abort and command 0 V when feedback is older (s)',
           0.0, 10.0, low_open=True),
@@ -86,13 +91,16 @@ class Controller(Node):
         self._hold: Optional[float] = None  # position held after success
         self._timer = None
         self._last_tick: Optional[float] = None
+        self._ticked: Optional[Time] = None
+        self._sent: deque[tuple[Time, float]] = deque(maxlen=SENT_HISTORY)
+        self._elapsed = 0.0
         self._warned: set[str] = set()
         self.settings = Settings(self, PARAMS, self._apply)
         self._voltage = self.create_publisher(Float64, messages.VOLTAGE_TOPIC, messages.NEWEST)
         self._status = self.create_publisher(DiagnosticStatus, messages.STATUS_TOPIC,
                                              messages.LATCHED)
         self.create_subscription(JointState, messages.JOINT_STATES_TOPIC, self._on_joint_state,
-                                 qos_profile_sensor_data)
+                                 messages.FRESHEST)
         self.create_subscription(JointTrajectory, messages.TRAJECTORY_TOPIC,
                                  self._on_trajectory, messages.LATCHED)
         self._publish_status(OK, 'waiting for a trajectory')
@@ -176,11 +184,21 @@ class Controller(Node):
     def _on_tick(self) -> None:
         now = self.get_clock().now()
         self._count_lateness()
+        elapsed = (now - self._ticked).nanoseconds * 1e-9 if self._ticked else self._period
+        if elapsed < 0.5 * self._period:
+            # a timer catching up after a late period: eq. 29's derivative over so short
+            # a step would amplify noise, so repeat the last command instead
+            self._voltage.publish(Float64(data=float(self._command)))
+            return
+        self._ticked = now
+        # a late timer: eq. 29 with the period that really passed, within reason
+        self._elapsed = min(elapsed, 5.0 * self._period)
         command = self._control(now)
         if not math.isfinite(command):
             self._abort(f'non-finite command {command!r}')
             command = 0.0
         self._command = command
+        self._sent.append((now, command))
         self._voltage.publish(Float64(data=float(command)))
 
     def _control(self, now: Time) -> float:
@@ -193,17 +211,19 @@ class Controller(Node):
             if self._state == 'moving':
                 self._abort(f'feedback older than feedback_timeout {timeout:g} s')
             return 0.0
-        position = self._predicted_position(feedback, now)
+        position, velocity = self._predicted_state(feedback, now)
+        rate = -velocity if self.settings['derivative'] == 'velocity' else None
         if self._hold is not None:
-            return self._pid.update(self._hold - position)
-        return self._follow(self._motion, now, position)
+            return self._pid.update(self._hold - position, period=self._elapsed, error_rate=rate)
+        return self._follow(self._motion, now, position, velocity)
 
-    def _follow(self, motion: _Motion, now: Time, position: float) -> float:
+    def _follow(self, motion: _Motion, now: Time, position: float, velocity: float) -> float:
         settings = self.settings.values
         t = (now - motion.start).nanoseconds * 1e-9
         motion.periods += 1
-        reference = float(motion.points.sample(t)[0])
+        reference, reference_velocity, _ = (float(x) for x in motion.points.sample(t))
         error = reference - position
+        rate = reference_velocity - velocity if settings['derivative'] == 'velocity' else None
         if abs(error) > settings['path_tolerance'] and t <= motion.points.duration:
             self._abort(f'path error {error:.4g} rad above path_tolerance')
             return 0.0
@@ -211,7 +231,7 @@ class Controller(Node):
         if settings['feedforward']:
             _, velocity, acceleration = motion.points.sample(t + 0.5 * self._period)
             feedforward = float(self._model.voltage(velocity, acceleration))
-        command = self._pid.update(error, feedforward)
+        command = self._pid.update(error, feedforward, self._elapsed, rate)
         if t >= motion.points.duration:
             goal = float(motion.points.positions[-1])
             if abs(goal - position) <= settings['goal_tolerance']:
@@ -225,13 +245,35 @@ class Controller(Node):
                 return 0.0
         return command
 
-    def _predicted_position(self, feedback: _Feedback, now: Time) -> float:
-        age = (now - feedback.stamp).nanoseconds * 1e-9
-        if not self.settings['predict_feedback'] or age <= 0.0 or age > 2.5 * self._period:
-            return feedback.position
-        a_d, b_d = self._model.discretise(age)
-        return float((a_d @ np.array([feedback.position, feedback.velocity]))[0]
-                     + b_d[0] * self._command)
+    def _predicted_state(self, feedback: _Feedback, now: Time) -> tuple[float, float]:
+        """The position now, from feedback stamped earlier and the voltages sent since.
+
+        feedback_timeout bounds the age; the prediction keeps the error signal
+        smooth when a sample arrives late or twice, which the derivative term
+        of eq. 29 would otherwise turn into a kick of Kd / T per radian. Each
+        voltage is taken to act from when it was sent until the next one.
+        """
+        if not self.settings['predict_feedback'] or now <= feedback.stamp:
+            return feedback.position, feedback.velocity
+        state = np.array([feedback.position, feedback.velocity])
+        since = feedback.stamp
+        voltage = 0.0
+        for sent, command in self._sent:
+            if sent <= since:
+                voltage = command
+                continue
+            if sent >= now:
+                break
+            state = self._advance(state, voltage, (sent - since).nanoseconds * 1e-9)
+            since, voltage = sent, command
+        state = self._advance(state, voltage, (now - since).nanoseconds * 1e-9)
+        return float(state[0]), float(state[1])
+
+    def _advance(self, state: np.ndarray, voltage: float, duration: float) -> np.ndarray:
+        if duration <= 0.0:
+            return state
+        a_d, b_d = self._model.discretise(duration)
+        return a_d @ state + b_d * voltage
 
     def _count_lateness(self) -> None:
         """Wall-clock periods over 1.5x nominal while moving (realtime only)."""
@@ -273,10 +315,4 @@ class Controller(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    try:
-        rclpy.spin(Controller())
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        rclpy.try_shutdown()
+    run(Controller, args)

@@ -18,8 +18,11 @@ CLOSE_SERVICE = 'cover/close'
 #: reliable, transient local, depth 1: a late joiner gets the last trajectory / status
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: reliable, depth 1: commands and feedback, newest wins
+#: reliable, depth 1: commands, newest wins
 NEWEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+#: best effort, depth 1: feedback for control, so a late reader gets the newest
+#: sample, not a backlog (matches sensor-data and reliable publishers alike)
+FRESHEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
 def duration_msg(seconds: float) -> Duration:

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Optional
 
 PLANT_GAIN = 92.4  # K = K1 / Tm, rad/(V s^2), eq. 30
 PLANT_POLE = 54.4  # a = 1 / Tm, 1/s, eq. 30
@@ -65,13 +66,24 @@ class IncrementalPid:
         """Start afresh: no error history, PID part output."""
         self._output = output
         self._errors = (0.0, 0.0)  # e(k-1), e(k-2)
+        self._rate = 0.0  # de/dt(k-1), when the caller supplies rates
 
-    def update(self, error: float, feedforward: float = 0.0) -> float:
-        """One period: the clamped total voltage u_pid(k) + u_ff(k)."""
+    def update(self, error: float, feedforward: float = 0.0,
+               period: Optional[float] = None, error_rate: Optional[float] = None) -> float:
+        """One period (of the nominal length unless given): the clamped u_pid(k) + u_ff(k).
+
+        With error_rate (de/dt, e.g. reference minus measured velocity) the derivative
+        increment is Kd [de/dt(k) - de/dt(k-1)] instead of eq. 29's second difference
+        over T: the same in the limit, without dividing position noise by T.
+        """
         previous, before = self._errors
-        g, period = self.gains, self.period
-        increment = (g.kp * (error - previous) + g.ki * period * error
-                     + g.kd / period * (error - 2.0 * previous + before))
+        g, period = self.gains, self.period if period is None else period
+        if error_rate is None:
+            derivative = g.kd / period * (error - 2.0 * previous + before)
+        else:
+            derivative = g.kd * (error_rate - self._rate)
+            self._rate = error_rate
+        increment = g.kp * (error - previous) + g.ki * period * error + derivative
         limit = g.max_output
         pid = min(max(self._output + increment, -limit - feedforward), limit - feedforward)
         self._output = pid

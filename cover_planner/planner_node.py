@@ -15,6 +15,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from cover_planner import messages
 from cover_planner.limits import Limits
+from cover_planner.node_main import run
 from cover_planner.node_params import Param, Settings
 from cover_planner.plan import Method, PlanRequest, plan
 from cover_planner.trajectory import profile_points
@@ -61,9 +62,9 @@ class Planner(Node):
         self.create_subscription(DiagnosticStatus, messages.STATUS_TOPIC, self._on_status,
                                  messages.LATCHED)
         self.create_service(Trigger, messages.OPEN_SERVICE,
-                            lambda request, response: self._serve('open_position', response))
+                            lambda request, response: self._serve('open', response))
         self.create_service(Trigger, messages.CLOSE_SERVICE,
-                            lambda request, response: self._serve('closed_position', response))
+                            lambda request, response: self._serve('close', response))
 
     @staticmethod
     def _check(values: dict[str, Any]) -> None:
@@ -91,10 +92,15 @@ class Planner(Node):
         if self._motion_state != 'idle':
             self._pending_until = None
 
-    def _serve(self, target_name: str, response: Trigger.Response) -> Trigger.Response:
+    def _serve(self, request: str, response: Trigger.Response) -> Trigger.Response:
+        target_name = {'open': 'open_position', 'close': 'closed_position'}[request]
         response.success, response.message = self._plan_and_publish(target_name)
-        log = self.get_logger().info if response.success else self.get_logger().warning
-        log(f'{target_name.split("_")[0]} request: {response.message}')
+        # rclpy ties a severity to each call site: one call per severity
+        text = f'cover/{request}: {response.message}'
+        if response.success:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
         return response
 
     def _plan_and_publish(self, target_name: str) -> tuple[bool, str]:
@@ -130,10 +136,4 @@ def _limits(values: dict[str, Any]) -> Limits:
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    try:
-        rclpy.spin(Planner())
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        rclpy.try_shutdown()
+    run(Planner, args)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -69,10 +70,13 @@ class MotorModel:
     def velocity(self) -> float:
         return float(self.state[1])
 
-    def step(self, voltage: float, load_torque: float = 0.0) -> None:
-        """Advance one period; the load enters eq. 23 as an equivalent voltage K2 Mc / K1."""
+    def step(self, voltage: float, load_torque: float = 0.0,
+             duration: Optional[float] = None) -> None:
+        """Advance one period (or duration s) with the voltage held; the load enters
+        eq. 23 as an equivalent voltage K2 Mc / K1."""
         effective = voltage - self.params.load_gain * load_torque / self.params.gain
-        self.state = self._a @ self.state + self._b * effective
+        a_d, b_d = (self._a, self._b) if duration is None else self.params.discretise(duration)
+        self.state = a_d @ self.state + b_d * effective
         # eq. 24 at the end of the step, with the voltage still held
         self.acceleration = float(
             (self.params.gain * effective - self.state[1]) / self.params.time_constant)

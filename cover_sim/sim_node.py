@@ -22,6 +22,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from cover_planner import messages
+from cover_planner.node_main import run
 from cover_planner.node_params import Param, Settings
 from cover_sim.motor import MotorModel, MotorParameters
 
@@ -60,13 +61,14 @@ class Sim(Node):
         self._voltage = 0.0
         self._command_time = None  # when the held voltage arrived, in the sim's time
         self._awaiting = False
+        self._stepped: Optional[Time] = None  # realtime: when the state was last advanced
         self._warned: set[str] = set()
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_publish = self._wall.now()
         self.settings = Settings(self, PARAMS, self._apply)
         self._states = self.create_publisher(JointState, messages.JOINT_STATES_TOPIC,
                                              qos_profile_sensor_data)
-        self._clock = self.create_publisher(ClockMessage, '/clock', 10)
+        self._clock_publisher = self.create_publisher(ClockMessage, '/clock', 10)
         self.create_subscription(Float64, messages.VOLTAGE_TOPIC, self._on_command,
                                  messages.NEWEST)
         self._publish()
@@ -104,6 +106,8 @@ class Sim(Node):
             voltage = 0.0
         elif abs(voltage) > limit:
             self._warn_once('clamp', f'voltage {voltage:g} V clamped to +-{limit:g} V')
+        if self._mode == 'realtime':
+            self._advance_to(self.get_clock().now())  # the old voltage acted until now
         self._voltage = min(max(voltage, -limit), limit)
         self._command_time = self._now()
         if self._mode == 'simulated' and self._awaiting:
@@ -117,9 +121,21 @@ class Sim(Node):
     def _step_and_publish(self) -> None:
         model = self._model
         self._awaiting = False
-        model.step(self._held_voltage(), self.settings['load_torque'])
-        self._sim_time += int(round(model.period * 1e9))
+        if self._mode == 'simulated':
+            model.step(self._held_voltage(), self.settings['load_torque'])
+            self._sim_time += int(round(model.period * 1e9))
+        else:
+            self._advance_to(self.get_clock().now())
         self._publish()
+
+    def _advance_to(self, now: Time) -> None:
+        """Realtime: integrate exactly the time that passed with the voltage held, so a
+        late timer does not slow the plant and each command acts from its arrival."""
+        model = self._model
+        elapsed = (now - self._stepped).nanoseconds * 1e-9 if self._stepped else 0.0
+        self._stepped = now
+        if elapsed > 0.0:
+            model.step(self._held_voltage(), self.settings['load_torque'], elapsed)
 
     def _held_voltage(self) -> float:
         timeout = self.settings['command_timeout']
@@ -141,7 +157,7 @@ class Sim(Node):
         state.header.stamp = now.to_msg()
         self._states.publish(state)
         if self._mode == 'simulated':
-            self._clock.publish(ClockMessage(clock=now.to_msg()))
+            self._clock_publisher.publish(ClockMessage(clock=now.to_msg()))
             self._awaiting = True
             self._last_publish = self._wall.now()
 
@@ -152,10 +168,4 @@ class Sim(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    try:
-        rclpy.spin(Sim())
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        rclpy.try_shutdown()
+    run(Sim, args)

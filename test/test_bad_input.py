@@ -1,0 +1,140 @@
+"""Refusals: bad trajectories reach the controller, bad parameters reach every node.
+
+Each gives a clear reason, moves nothing and leaves the nodes running.
+"""
+import math
+
+import pytest
+from builtin_interfaces.msg import Duration
+from rclpy.parameter import Parameter
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from cover_planner import messages
+from cover_planner.closed_loop import ClosedLoop
+
+DOMAIN = 73
+
+
+@pytest.fixture(scope='module')
+def loop():
+    loop = ClosedLoop(domain_id=DOMAIN)
+    loop.publisher = loop.client.create_publisher(JointTrajectory, messages.TRAJECTORY_TOPIC,
+                                                  messages.LATCHED)
+    loop.run_for(0.05)
+    yield loop
+    loop.close()
+
+
+def point(t, p, v=0.0, a=0.0):
+    return JointTrajectoryPoint(positions=[p], velocities=[v], accelerations=[a],
+                                time_from_start=Duration(sec=int(t), nanosec=int(round(
+                                    (t - int(t)) * 1e9))))
+
+
+def trajectory(*points, names=('cover_joint',)):
+    return JointTrajectory(joint_names=list(names), points=list(points))
+
+
+BAD = {
+    'wrong joint': (trajectory(point(0, 0), point(0.2, 0.5), names=('elbow',)), 'joint_names'),
+    'no joint names': (trajectory(point(0, 0), point(0.2, 0.5), names=()), 'joint_names'),
+    'two joints': (trajectory(point(0, 0), names=('cover_joint', 'other')), 'joint_names'),
+    'empty': (trajectory(), 'no points'),
+    'times not increasing': (trajectory(point(0, 0), point(0.2, 0.3), point(0.1, 0.5)),
+                             'strictly increasing'),
+    'size mismatch': (trajectory(point(0, 0), JointTrajectoryPoint(
+        positions=[0.5], velocities=[], accelerations=[0.0],
+        time_from_start=Duration(sec=1))), '0 velocities'),
+    'nan position': (trajectory(point(0, 0), point(0.2, math.nan)), 'non-finite'),
+    'inf acceleration': (trajectory(point(0, 0), point(0.1, 0.2, 1.0, math.inf),
+                                    point(0.2, 0.5)), 'non-finite'),
+    'last point moving': (trajectory(point(0, 0), point(0.2, 0.5, 0.1)), 'not at rest'),
+    'far start': (trajectory(point(0, 1.0), point(0.2, 1.5)), 'from the measured position'),
+}
+
+
+@pytest.mark.parametrize('case', BAD)
+def test_controller_refuses_bad_trajectories_without_moving(loop, case):
+    message, reason = BAD[case]
+    recording = loop.client.recording
+    statuses, voltages = len(recording.statuses), len(recording.voltages)
+    before = recording.states[-1][1]
+    loop.publisher.publish(message)
+    assert loop.spin_until(lambda: len(recording.statuses) > statuses, 10.0)
+    status = recording.statuses[statuses]
+    assert status['state'] == 'aborted'
+    assert status['message'].startswith('trajectory refused') and reason in status['message']
+    loop.run_for(0.05)
+    assert recording.states[-1][1] == before
+    assert all(v == 0.0 for _, v in recording.voltages[voltages:])
+
+
+def test_a_good_request_still_works_after_the_refusals(loop):
+    assert loop.move('open').status['state'] == 'succeeded'
+    assert loop.move('close').status['state'] == 'succeeded'
+
+
+NODE_CASES = [
+    ('planner', 'duration', 0.0, '> 0'),
+    ('planner', 'duration', -1.0, '> 0'),
+    ('planner', 'duration', math.nan, 'finite'),
+    ('planner', 'duration', 'fast', None),
+    ('planner', 'method', 'fastest', 'one of'),
+    ('planner', 'b', 0.7, '<= 0.5'),
+    ('planner', 'max_torque', -1.0, '>= 0'),
+    ('planner', 'max_velocity', math.inf, 'finite'),
+    ('planner', 'open_position', 0.0, 'both'),
+    ('planner', 'joint_name', 3, None),
+    ('controller', 'rate_hz', 0.0, '>= 1'),
+    ('controller', 'kp', -5.0, '>= 0'),
+    ('controller', 'max_voltage', 0.0, '> 0'),
+    ('controller', 'feedforward', 'yes', None),
+    ('controller', 'feedback_timeout', math.nan, 'finite'),
+    ('sim', 'motor_time_constant', 0.0, '> 0'),
+    ('sim', 'time_mode', 'fast', 'one of'),
+    ('sim', 'rate_hz', 1e9, '<= 10000'),
+    ('sim', 'position_noise', -0.1, '>= 0'),
+    ('sim', 'noise_seed', 1.5, None),
+]
+
+
+@pytest.mark.parametrize('node_name, name, value, reason', NODE_CASES)
+def test_bad_parameters_are_refused_and_the_old_value_kept(loop, node_name, name, value, reason):
+    node = getattr(loop, node_name)
+    old = node.get_parameter(name).value
+    result = node.set_parameters([Parameter(name, value=value)])[0]
+    assert not result.successful
+    assert result.reason
+    if reason:  # ours, or rclpy's own range check from the descriptor
+        assert name in result.reason
+        assert reason in result.reason or 'out of range' in result.reason
+    assert node.get_parameter(name).value == old
+    assert node.settings[name] == old
+
+
+def test_a_combined_change_is_refused_whole(loop):
+    planner = loop.planner
+    results = planner.set_parameters_atomically([Parameter('duration', value=0.5),
+                                                 Parameter('method', value='nope')])
+    assert not results.successful
+    assert planner.get_parameter('duration').value == 0.2
+
+
+def test_good_parameter_changes_take_effect(loop):
+    planner = loop.planner
+    assert planner.set_parameters([Parameter('duration', value=0.25)])[0].successful
+    report = loop.move('open')
+    assert report.response.message.startswith('120.00 deg in 0.2500 s')
+    assert planner.set_parameters([Parameter('duration', value=0.2)])[0].successful
+    assert loop.move('close').status['state'] == 'succeeded'
+
+
+def test_infeasible_limits_refuse_the_request_with_the_shortest_duration(loop):
+    planner = loop.planner
+    assert planner.set_parameters([Parameter('max_torque', value=1.0)])[0].successful
+    try:
+        response = loop.call('open')
+    finally:
+        planner.set_parameters([Parameter('max_torque', value=0.0)])
+    assert not response.success
+    assert 'torque limit' in response.message and '0.2068' in response.message

@@ -1,0 +1,103 @@
+"""The executables as `ros2 run` starts them: separate processes discovering each other over
+DDS on loopback, in realtime mode, and a client node in this process calling open and close.
+Defaults throughout: 1 kHz controller and sim.
+"""
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from rcl_interfaces.srv import GetParameters
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+
+from cover_planner.closed_loop import Client
+
+DOMAIN = 72
+BIN = Path(sys.executable).parent
+CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'cover_planner.yaml'
+
+
+def start(name, *ros_args):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    args = [str(BIN / name)] + (['--ros-args', *ros_args] if ros_args else [])
+    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+
+
+@pytest.fixture(scope='module')
+def system():
+    processes = [start('sim'), start('controller'),
+                 start('planner', '--params-file', str(CONFIG))]
+    context = Context()
+    rclpy.init(context=context, domain_id=DOMAIN)
+    client = Client(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(client)
+    yield client, executor, processes
+    executor.shutdown()
+    client.destroy_node()
+    rclpy.try_shutdown(context=context)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        output, _ = process.communicate(timeout=20)
+        assert 'Traceback' not in output, output
+
+
+def spin_until(executor, done, timeout):
+    deadline = time.monotonic() + timeout
+    while not done() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.02)
+    return done()
+
+
+def move(client, executor, name):
+    trigger = client.triggers[name]
+    assert trigger.wait_for_service(timeout_sec=30.0), 'planner not discovered'
+    assert spin_until(executor, lambda: bool(client.recording.states), 30.0), 'no joint_states'
+    statuses = client.recording.statuses
+    spin_until(executor, lambda: bool(statuses) and statuses[-1]['state'] != 'moving', 5.0)
+    spin_until(executor, lambda: False, 0.3)  # let the cover come to rest
+    after = len(statuses)
+    future = trigger.call_async(trigger.srv_type.Request())
+    assert spin_until(executor, future.done, 10.0), f'cover/{name} did not answer'
+    response = future.result()
+    assert response.success, response.message
+    assert spin_until(executor, lambda: any(s['state'] in ('succeeded', 'aborted')
+                                            for s in statuses[after:]), 10.0)
+    return next(s for s in statuses[after:] if s['state'] in ('succeeded', 'aborted'))
+
+
+@pytest.mark.parametrize('name', ['open', 'close'])
+def test_round_trip_across_processes_in_realtime(system, name):
+    client, executor, processes = system
+    assert all(p.poll() is None for p in processes)
+    status = move(client, executor, name)
+    assert status['state'] == 'succeeded', status
+    assert math.degrees(float(status['max_tracking_error_rad'])) < 5.7  # path_tolerance
+
+
+def test_planner_took_its_parameters_from_the_yaml_file(system):
+    client, executor, _ = system
+    service = client.create_client(GetParameters, 'planner/get_parameters')
+    assert service.wait_for_service(timeout_sec=10.0)
+    future = service.call_async(GetParameters.Request(names=['open_position', 'method']))
+    assert spin_until(executor, future.done, 10.0)
+    values = future.result().values
+    assert values[0].double_value == pytest.approx(math.radians(120.0))
+    assert values[1].string_value == 'optimal'
+
+
+def test_a_bad_parameter_file_value_stops_the_node_with_one_clear_line(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('planner:\n  ros__parameters:\n    method: fastest\n')
+    process = start('planner', '--params-file', str(bad))
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 2
+    assert "method must be one of optimal, search, paper_b, got 'fastest'" in output
+    assert 'Traceback' not in output
