@@ -197,39 +197,47 @@ def fits(profile: Profile, limits: Limits, motor: MotorParameters) -> bool:
 
 def best_within_limits(theta0: float, theta3: float, t3: float, limits: Limits,
                        motor: MotorParameters) -> Optional[Profile]:
-    """Least peak |acceleration| profile of duration t3 within the limits other than
-    acceleration; None if no symmetric profile meets them."""
+    """Least peak |acceleration| profile of duration t3 that meets every limit (an
+    acceleration limit included); None if no symmetric profile does."""
     others = limits.without('acceleration')
     best = optimal_profile(theta0, theta3, t3)
-    if fits(best, others, motor):
+    if not fits(best, others, motor):
+        best = _least_acceleration(theta0, theta3, t3, others, motor)
+    if best is not None and fits(best, limits, motor):
         return best
+    # Near the shortest duration the feasible set is a sliver that sampled search can
+    # miss: the shortest profile, slowed down to t3, meets every limit there.
+    fastest = minimum_time(theta0, theta3, limits, motor)
+    if fastest.t3 > t3:
+        return None
+    slowed = symmetric_profile(theta0, theta3, t3, fastest.t1 / fastest.t3,
+                               fastest.cruise_velocity * fastest.t3 / (theta3 - theta0))
+    return slowed if fits(slowed, limits, motor) else None
+
+
+def _least_acceleration(theta0: float, theta3: float, t3: float, others: Limits,
+                        motor: MotorParameters) -> Optional[Profile]:
+    """Grid, polish and exact rho: least peak acceleration within the other limits."""
     distance = abs(theta3 - theta0)
     eta, rho = _grid()
     peaks = _Shapes.of(eta, rho, SAMPLES).peaks(distance, t3, motor)
     violation = np.max([peaks[name] / bound for name, bound in others.items()], axis=0)
     feasible = violation <= 1.0
-    if feasible.any():
-        pick = int(np.argmin(np.where(feasible, peaks['acceleration'], np.inf)))
-        start = (float(eta[pick]), float(rho[pick]))
-    else:
-        # the grid can miss a feasible set that is a sliver near the shortest duration
-        fastest = minimum_time(theta0, theta3, others, motor)
-        if fastest.t3 > t3:
-            return None
-        start = (fastest.t1 / fastest.t3, fastest.cruise_velocity * fastest.t3 / (theta3 - theta0))
+    if not feasible.any():
+        return None
+    pick = int(np.argmin(np.where(feasible, peaks['acceleration'], np.inf)))
 
     def penalised(e, r):
         p = _Shapes.of(e, r, POLISH_SAMPLES).peaks(distance, t3, motor)
         excess = max(p[name] / bound for name, bound in others.items()) - 1.0
         return float(p['acceleration'] * (1.0 + 1e3 * max(excess, 0.0)))
 
-    eta_best, _ = _polish(penalised, *start)
-    for eta_try in (eta_best, start[0]):
+    eta_best, _ = _polish(penalised, eta[pick], rho[pick])
+    for eta_try in (eta_best, float(eta[pick])):
         found = _exact_rho(theta0, theta3, t3, eta_try, others, motor)
         if found is not None:
             return found
-    fallback = symmetric_profile(theta0, theta3, t3, *start)
-    return fallback if fits(fallback, others, motor) else None
+    return None
 
 
 def _exact_rho(theta0, theta3, t3, eta, others: Limits, motor) -> Optional[Profile]:

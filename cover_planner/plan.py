@@ -143,7 +143,7 @@ def _fixed_time(request: PlanRequest, limits: Limits) -> tuple[Optional[Profile]
     if request.method is Method.SEARCH:
         result = subsection_search(theta0, theta3, t3)
         return result.profile, result.evaluations
-    if not limits.without('acceleration'):
+    if not limits:
         return optimal_profile(theta0, theta3, t3), 1
     return best_within_limits(theta0, theta3, t3, limits, request.motor), 0
 

@@ -64,9 +64,14 @@ def move(client, executor, name):
     spin_until(executor, lambda: bool(statuses) and statuses[-1]['state'] != 'moving', 5.0)
     spin_until(executor, lambda: False, 0.3)  # let the cover come to rest
     after = len(statuses)
-    future = trigger.call_async(trigger.srv_type.Request())
-    assert spin_until(executor, future.done, 10.0), f'cover/{name} did not answer'
-    response = future.result()
+    deadline = time.monotonic() + 30.0
+    while True:  # the planner process may discover the sim later than this client did
+        future = trigger.call_async(trigger.srv_type.Request())
+        assert spin_until(executor, future.done, 10.0), f'cover/{name} did not answer'
+        response = future.result()
+        if 'no joint state' not in response.message or time.monotonic() > deadline:
+            break
+        spin_until(executor, lambda: False, 0.2)
     assert response.success, response.message
     assert spin_until(executor, lambda: any(s['state'] in ('succeeded', 'aborted')
                                             for s in statuses[after:]), 10.0)
