@@ -123,17 +123,13 @@ def plan(request: PlanRequest) -> PlanResult:
         profile, evaluations = _min_time(request, limits), 0
     else:
         profile, evaluations = _fixed_time(request, limits)
+    peaks = None if profile is None else profile.peaks(request.motor)
     elapsed = time.perf_counter() - started
-    if profile is None or not _within(profile, limits, request.motor):
-        return _infeasible(request, limits, profile, elapsed)
-    peaks = profile.peaks(request.motor)
+    if peaks is None or limits.worst(peaks)[1] > 1.0:
+        return _infeasible(request, limits, peaks, elapsed)
     binding = limits.worst(peaks)[0] if request.min_time else None
     return PlanResult(PlanStatus.OK, request, profile, peaks, binding, evaluations, elapsed,
                       summary(profile, peaks, binding))
-
-
-def _within(profile: Profile, limits: Limits, motor: MotorParameters) -> bool:
-    return limits.worst(profile.peaks(motor))[1] <= 1.0
 
 
 def _fixed_time(request: PlanRequest, limits: Limits) -> tuple[Optional[Profile], int]:
@@ -156,16 +152,14 @@ def _min_time(request: PlanRequest, limits: Limits) -> Profile:
     return minimum_time(request.start, request.target, limits, request.motor)
 
 
-def _infeasible(request: PlanRequest, limits: Limits, profile: Optional[Profile],
+def _infeasible(request: PlanRequest, limits: Limits, peaks: Optional[Peaks],
                 elapsed: float) -> PlanResult:
     """Name the limit that stops the move and the shortest duration that would meet all."""
     fastest = _min_time(PlanRequest(request.start, request.target, request.duration,
                                     Method.PAPER_B if request.method is Method.PAPER_B
                                     else Method.OPTIMAL, request.b, limits, True,
                                     request.motor), limits)
-    name = limits.worst(fastest.peaks(request.motor))[0]
-    if profile is not None:
-        name, _ = limits.worst(profile.peaks(request.motor))
+    name = limits.worst(peaks if peaks is not None else fastest.peaks(request.motor))[0]
     message = (f'infeasible: the {name} limit ({getattr(limits, name):g} {UNITS[name]}) cannot '
                f'be met in {request.duration:g} s; the shortest feasible duration is '
                f'{fastest.t3:.6f} s')

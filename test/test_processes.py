@@ -65,13 +65,17 @@ def move(client, executor, name):
     spin_until(executor, lambda: False, 0.3)  # let the cover come to rest
     after = len(statuses)
     deadline = time.monotonic() + 30.0
-    while True:  # the planner process may discover the sim later than this client did
+    while True:
+        # a first request can go unanswered while DDS still matches the reply path, and
+        # the planner process may discover the sim later than this client did: ask again
         future = trigger.call_async(trigger.srv_type.Request())
-        assert spin_until(executor, future.done, 10.0), f'cover/{name} did not answer'
-        response = future.result()
-        if 'no joint state' not in response.message or time.monotonic() > deadline:
+        answered = spin_until(executor, future.done, 5.0)
+        assert answered or time.monotonic() < deadline, f'cover/{name} did not answer'
+        if answered and ('no joint state' not in future.result().message
+                         or time.monotonic() > deadline):
             break
         spin_until(executor, lambda: False, 0.2)
+    response = future.result()
     assert response.success, response.message
     assert spin_until(executor, lambda: any(s['state'] in ('succeeded', 'aborted')
                                             for s in statuses[after:]), 10.0)
