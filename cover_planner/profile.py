@@ -67,78 +67,49 @@ def horner(coeffs: np.ndarray, tau: np.ndarray) -> np.ndarray:
     return result
 
 
-def _cubic_roots(c: np.ndarray) -> np.ndarray:
-    """Real roots of c0 + c1 x + c2 x^2 + c3 x^3 (rows, c3 != 0), nan where none.
+def _padding_products(degree: int) -> np.ndarray:
+    """Matrices that multiply a polynomial of degree k by (s - 2)^(degree - k).
 
-    Closed form (trigonometric for three real roots, Cardano's otherwise), then
-    one Newton step. A double root may be missed, which is harmless here: it
-    is an inflection of the polynomial whose peak is sought, not an extremum.
+    The extra roots at s = 2 lie outside (0, 1), so every row can share one
+    companion-matrix size; entry k serves polynomials of degree k.
     """
-    a, b, cc, d = (c[:, k] / c[:, 3] for k in (3, 2, 1, 0))
-    shift = b / 3.0
-    p = cc - b * b / 3.0
-    q = 2.0 * b**3 / 27.0 - b * cc / 3.0 + d
-    with np.errstate(invalid='ignore', divide='ignore'):
-        discriminant = (q / 2.0) ** 2 + (p / 3.0) ** 3
-        radius = 2.0 * np.sqrt(np.maximum(-p / 3.0, 0.0))
-        angle = np.arccos(np.clip(3.0 * q / (p * radius), -1.0, 1.0)) / 3.0
-        three = radius[:, None] * np.cos(angle[:, None] - 2.0 * np.pi / 3.0 * np.arange(3))
-        root = np.sqrt(np.maximum(discriminant, 0.0))
-        one = np.cbrt(-q / 2.0 + root) + np.cbrt(-q / 2.0 - root)
-        roots = np.where((discriminant < 0.0)[:, None], three,
-                         np.stack([one, np.full_like(one, np.nan), np.full_like(one, np.nan)],
-                                  axis=1)) - shift[:, None]
-        value = ((roots + b[:, None]) * roots + cc[:, None]) * roots + d[:, None]
-        slope = (3.0 * roots + 2.0 * b[:, None]) * roots + cc[:, None]
-        return roots - np.where(slope != 0.0, value / slope, 0.0)
+    products = np.zeros((degree + 1, degree + 1, degree + 1))
+    for k in range(degree + 1):
+        factor = np.poly1d([1.0, -2.0]) ** (degree - k)
+        ascending = factor.coeffs[::-1]
+        for j in range(k + 1):
+            products[k, j:j + ascending.size, j] = ascending
+    return products
 
 
-def _low_degree_roots(c: np.ndarray, degree: np.ndarray) -> np.ndarray:
-    """Real roots (rows, 3; nan where none) of each row's polynomial of degree <= 3."""
-    roots = np.full((len(c), 3), np.nan)
-    cubic = degree == 3
-    if cubic.any():
-        roots[cubic] = _cubic_roots(c[cubic])
-    with np.errstate(invalid='ignore', divide='ignore'):
-        quadratic = degree == 2
-        a, b, cc = c[quadratic, 2], c[quadratic, 1], c[quadratic, 0]
-        root = np.sqrt(b * b - 4.0 * a * cc)
-        roots[quadratic, 0] = (-b + root) / (2.0 * a)
-        roots[quadratic, 1] = (-b - root) / (2.0 * a)
-        linear = degree == 1
-        roots[linear, 0] = -c[linear, 0] / c[linear, 1]
-    return roots
+_PADDING = _padding_products(4)
 
 
 def _critical_values(polys: np.ndarray) -> np.ndarray:
     """Largest |p(s)| of each row over the real roots of p'(s) in (0, 1).
 
-    Rows hold ascending coefficients in s. Trailing coefficients of p' below
-    1e-12 of its largest count as zero; roots come in closed form up to degree
-    3 and from companion-matrix eigenvalues above. Roots that are complex or
-    outside (0, 1) are replaced by s = 0, an end point the caller considers
-    anyway.
+    Rows hold ascending coefficients in s, degree <= 5. Trailing coefficients
+    of p' below 1e-12 of its largest count as zero; p' is then padded to
+    degree 4 with roots outside (0, 1), so one batched eigenvalue call of
+    companion matrices serves every row. Roots that are complex or outside
+    (0, 1) are replaced by s = 0, an end point the caller considers anyway.
     """
-    derivative = polys[:, 1:] * np.arange(1, polys.shape[1])
+    width = 5
+    derivative = np.zeros((len(polys), width))
+    derivative[:, :polys.shape[1] - 1] = polys[:, 1:] * np.arange(1, polys.shape[1])
     scale = np.max(np.abs(derivative), axis=1, keepdims=True)
     significant = np.abs(derivative) > 1e-12 * np.where(scale > 0.0, scale, 1.0)
-    width = derivative.shape[1]
     degree = np.where(significant.any(axis=1),
                       width - 1 - np.argmax(significant[:, ::-1], axis=1), 0)
-    low = degree <= 3
-    points = np.zeros((len(polys), max(3, width - 1)))
-    padded = np.zeros((len(polys), 4))
-    padded[:, :min(4, width)] = derivative[:, :4]
-    points[low, :3] = _low_degree_roots(padded[low], degree[low])
-    for deg in np.unique(degree[~low]):
-        rows = np.flatnonzero(degree == deg)
-        companion = np.zeros((len(rows), deg, deg))
-        companion[:, 1:, :-1] = np.eye(deg - 1)
-        companion[:, :, -1] = -derivative[rows, :deg] / derivative[rows, deg:deg + 1]
-        found = np.linalg.eigvals(companion)
-        points[rows, :deg] = np.where(np.abs(found.imag) <= 1e-9, found.real, np.nan)
-    with np.errstate(invalid='ignore'):
-        points = np.where((points > 0.0) & (points < 1.0), points, 0.0)
+    trimmed = np.where(np.arange(width) <= degree[:, None], derivative, 0.0)
+    trimmed[degree == 0] = (1.0, 0.0, 0.0, 0.0, 0.0)
+    padded = np.einsum('rij,rj->ri', _PADDING[degree], trimmed)
+    companion = np.zeros((len(polys), width - 1, width - 1))
+    companion[:, 1:, :-1] = np.eye(width - 2)
+    companion[:, :, -1] = -padded[:, :-1] / padded[:, -1:]
+    roots = np.linalg.eigvals(companion)
+    inside = (np.abs(roots.imag) <= 1e-9) & (roots.real > 0.0) & (roots.real < 1.0)
+    points = np.where(inside, roots.real, 0.0)
     return np.max(np.abs(horner(polys[:, None, :], points)), axis=1)
 
 
