@@ -125,7 +125,7 @@ def as_table(result: PlanResult) -> str:
         ('peak voltage', f'{k.voltage:.3f} V'),
         ('peak torque', f'{k.torque:.4f} N m'),
         ('binding limit', result.binding_limit or '-'),
-        ('profile evaluations', str(result.evaluations)),
+        ('profile evaluations', str(result.evaluations) if result.evaluations else '-'),
         ('compute time', f'{result.compute_time * 1e3:.3f} ms'),
     ]
     width = max(len(name) for name, _ in rows)
