@@ -32,6 +32,7 @@ from cover_planner.planner_node import Planner
 from cover_sim.sim_node import Sim
 
 TERMINAL = ('succeeded', 'aborted')
+NODES = {'sim': Sim, 'controller': Controller, 'planner': Planner}
 
 
 @dataclass
@@ -90,21 +91,36 @@ class ClosedLoop:
                  sim: Optional[dict] = None) -> None:
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
-        sim_time = {'use_sim_time': time_mode == 'simulated'}
-        self.sim = Sim(context=self.context,
-                       parameter_overrides=overrides({'time_mode': time_mode, **(sim or {})}))
-        self.controller = Controller(context=self.context, parameter_overrides=overrides(
-            {**sim_time, **(controller or {})}))
-        self.planner = Planner(context=self.context,
-                               parameter_overrides=overrides({**sim_time, **(planner or {})}))
-        self.client = Client(context=self.context, parameter_overrides=overrides(sim_time))
+        self.time_mode = time_mode
         self.executor = SingleThreadedExecutor(context=self.context)
-        for node in self.nodes:
-            self.executor.add_node(node)
+        self.sim = self.controller = self.planner = None
+        self.start('sim', sim)
+        self.start('controller', controller)
+        self.start('planner', planner)
+        self.client = Client(context=self.context, parameter_overrides=overrides(
+            {'use_sim_time': time_mode == 'simulated'}))
+        self.executor.add_node(self.client)
 
     @property
     def nodes(self) -> tuple[Node, ...]:
-        return (self.sim, self.controller, self.planner, self.client)
+        return tuple(n for n in (self.sim, self.controller, self.planner, self.client) if n)
+
+    def start(self, name: str, params: Optional[dict] = None) -> Node:
+        """(Re)start the sim, controller or planner node with these parameter overrides."""
+        values = {'time_mode': self.time_mode} if name == 'sim' else \
+            {'use_sim_time': self.time_mode == 'simulated'}
+        node = NODES[name](context=self.context,
+                           parameter_overrides=overrides({**values, **(params or {})}))
+        setattr(self, name, node)
+        self.executor.add_node(node)
+        return node
+
+    def stop(self, name: str) -> None:
+        """Kill one node, as if its process died: it stops without a word."""
+        node = getattr(self, name)
+        self.executor.remove_node(node)
+        node.destroy_node()
+        setattr(self, name, None)
 
     def spin_until(self, done, wall_timeout: float) -> bool:
         """Spin until done() or wall_timeout seconds of wall time; True if done."""

@@ -207,9 +207,11 @@ class Controller(Node):
         if not active:
             return 0.0
         timeout = self.settings['feedback_timeout']
-        if feedback is None or (now - feedback.received).nanoseconds * 1e-9 > timeout:
+        age = math.inf if feedback is None else (now - feedback.received).nanoseconds * 1e-9
+        if age > timeout:
             if self._state == 'moving':
-                self._abort(f'feedback older than feedback_timeout {timeout:g} s')
+                self._abort(f'feedback older than feedback_timeout {timeout:g} s '
+                            f'(last received {age:.4f} s ago)')
             return 0.0
         position, velocity = self._predicted_state(feedback, now)
         rate = -velocity if self.settings['derivative'] == 'velocity' else None
