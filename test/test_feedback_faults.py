@@ -1,0 +1,114 @@
+"""Feedback that stops, arrives late, goes backwards, jumps or turns NaN: the controller
+notices, never commands NaN, and aborts to 0 V where it cannot go on safely."""
+import math
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.duration import Duration
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from diagnostic_msgs.msg import DiagnosticStatus
+from trajectory_msgs.msg import JointTrajectory
+
+from cover_planner import messages
+from cover_planner.controller_node import Controller
+from cover_planner.plan import PlanRequest, plan
+from cover_planner.trajectory import profile_points
+from cover_sim.motor import MotorModel, MotorParameters
+
+DOMAIN = 79
+MOVE = math.radians(120.0)
+
+
+class FaultyDrive(Node):
+    """The motor, integrated at 1 kHz from the commands, with a fault from fault_at (s)."""
+
+    def __init__(self, fault, fault_at, **kwargs):
+        super().__init__('faulty_drive', **kwargs)
+        self.fault, self.fault_at = fault, fault_at
+        self.model = MotorModel(MotorParameters(), 1e-3)
+        self.voltage, self.commands, self.statuses, self.count = 0.0, [], [], 0
+        self.started = None
+        self.states = self.create_publisher(JointState, messages.JOINT_STATES_TOPIC,
+                                            messages.FRESHEST)
+        self.trajectories = self.create_publisher(JointTrajectory, messages.TRAJECTORY_TOPIC,
+                                                  messages.LATCHED)
+        self.create_subscription(Float64, messages.VOLTAGE_TOPIC, self.on_command,
+                                 messages.NEWEST)
+        self.create_subscription(DiagnosticStatus, messages.STATUS_TOPIC,
+                                 lambda m: self.statuses.append(
+                                     ({kv.key: kv.value for kv in m.values}, m.message)),
+                                 messages.LATCHED)
+        self.create_timer(1e-3, self.tick)
+
+    def on_command(self, message):
+        self.commands.append(message.data)
+        self.voltage = message.data
+
+    def elapsed(self):
+        return 0.0 if self.started is None else \
+            (self.get_clock().now() - self.started).nanoseconds * 1e-9
+
+    def tick(self):
+        self.model.step(self.voltage if math.isfinite(self.voltage) else 0.0)
+        self.count += 1
+        faulty = self.started is not None and self.elapsed() >= self.fault_at
+        position, stamp = self.model.position, self.get_clock().now()
+        if faulty:
+            if self.fault == 'stop':
+                return
+            if self.fault == 'late':
+                stamp = stamp - Duration(seconds=0.004)
+            if self.fault == 'backwards' and self.count % 5 == 0:
+                stamp = stamp - Duration(seconds=0.01)
+            if self.fault == 'jump':
+                position += 0.5
+            if self.fault == 'nan':
+                position = math.nan
+        message = JointState(name=['cover_joint'], position=[position],
+                             velocity=[self.model.velocity], effort=[0.0])
+        message.header.stamp = stamp.to_msg()
+        self.states.publish(message)
+
+
+@pytest.mark.parametrize('fault, outcome, reason', [
+    ('stop', 'aborted', 'feedback older'),
+    ('nan', 'aborted', 'feedback older'),
+    ('jump', 'aborted', 'path error'),
+    ('late', 'succeeded', ''),
+    ('backwards', 'succeeded', ''),
+])
+def test_bad_feedback(fault, outcome, reason):
+    context = Context()
+    rclpy.init(context=context, domain_id=DOMAIN)
+    drive = FaultyDrive(fault, 0.05, context=context)
+    controller = Controller(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(drive)
+    executor.add_node(controller)
+    try:
+        for _ in range(300):
+            executor.spin_once(timeout_sec=0.01)
+        points = profile_points(plan(PlanRequest(0.0, MOVE, 0.2)).profile)
+        drive.trajectories.publish(messages.to_message(points, 'cover_joint'))
+        drive.started = drive.get_clock().now()
+        while drive.elapsed() < 0.6:
+            executor.spin_once(timeout_sec=0.01)
+    finally:
+        executor.shutdown()
+        drive.destroy_node()
+        controller.destroy_node()
+        rclpy.try_shutdown(context=context)
+    ends = [(values, text) for values, text in drive.statuses
+            if values['state'] in ('succeeded', 'aborted')]
+    assert ends, drive.statuses
+    values, text = ends[0]
+    assert values['state'] == outcome, text
+    assert reason in text
+    assert all(math.isfinite(c) for c in drive.commands)
+    if outcome == 'aborted':
+        assert drive.commands[-1] == 0.0
