@@ -22,7 +22,7 @@ from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
 from cover_planner import messages
-from cover_planner.node_main import run
+from cover_planner.node_main import WarnOnce, run
 from cover_planner.node_params import Param, Settings
 from cover_planner.pid import IncrementalPid, PidGains
 from cover_planner.trajectory import PointTrajectory
@@ -94,7 +94,7 @@ class Controller(Node):
         self._ticked: Optional[Time] = None
         self._sent: deque[tuple[Time, float]] = deque(maxlen=SENT_HISTORY)
         self._elapsed = 0.0
-        self._warned: set[str] = set()
+        self._warn_once = WarnOnce(self.get_logger())
         self.settings = Settings(self, PARAMS, self._apply)
         self._voltage = self.create_publisher(Float64, messages.VOLTAGE_TOPIC, messages.NEWEST)
         self._status = self.create_publisher(DiagnosticStatus, messages.STATUS_TOPIC,
@@ -104,6 +104,12 @@ class Controller(Node):
         self.create_subscription(JointTrajectory, messages.TRAJECTORY_TOPIC,
                                  self._on_trajectory, messages.LATCHED)
         self._publish_status(OK, 'waiting for a trajectory')
+        # also warms rclpy's logging, whose first call per process scans every module
+        # (inspect.getmodule): tens of ms that must not land inside the first motion
+        values = self.settings.values
+        self.get_logger().info(f'ready: {values["rate_hz"]:g} Hz, kp {values["kp"]:.4g}, '
+                               f'ki {values["ki"]:.4g}, kd {values["kd"]:.4g}, '
+                               f'feedforward {values["feedforward"]}')
 
     # settings -------------------------------------------------------------------------
     def _apply(self, values: dict[str, Any]) -> None:
@@ -308,12 +314,6 @@ class Controller(Node):
                   'late_periods': motion.late_periods if motion else 0,
                   'control_periods': motion.periods if motion else 0}
         self._status.publish(messages.status_message(level, self.get_name(), message, values))
-
-    def _warn_once(self, key: str, text: str) -> None:
-        """Bad feedback can arrive at 1 kHz: say each kind of problem once."""
-        if key not in self._warned:
-            self._warned.add(key)
-            self.get_logger().warning(text)
 
 
 def main(args=None) -> None:

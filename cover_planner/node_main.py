@@ -1,4 +1,5 @@
-"""The main() of every node: init, spin, shut down, and a clear line for a bad start."""
+"""What every node shares: main() (init, spin, shut down, one clear line for a bad start)
+and a warning that is said once."""
 from __future__ import annotations
 
 import sys
@@ -6,6 +7,19 @@ import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+
+
+class WarnOnce:
+    """Say each kind of problem once: bad input can arrive at 1 kHz."""
+
+    def __init__(self, logger) -> None:
+        self._logger = logger
+        self._said: set[str] = set()
+
+    def __call__(self, key: str, text: str) -> None:
+        if key not in self._said:
+            self._said.add(key)
+            self._logger.warning(text)
 
 
 def run(node_class, args=None) -> None:

@@ -22,7 +22,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from cover_planner import messages
-from cover_planner.node_main import run
+from cover_planner.node_main import WarnOnce, run
 from cover_planner.node_params import Param, Settings
 from cover_sim.motor import MotorModel, MotorParameters
 
@@ -62,7 +62,7 @@ class Sim(Node):
         self._command_time = None  # when the held voltage arrived, in the sim's time
         self._awaiting = False
         self._stepped: Optional[Time] = None  # realtime: when the state was last advanced
-        self._warned: set[str] = set()
+        self._warn_once = WarnOnce(self.get_logger())
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_publish = self._wall.now()
         self.settings = Settings(self, PARAMS, self._apply)
@@ -72,6 +72,8 @@ class Sim(Node):
         self.create_subscription(Float64, messages.VOLTAGE_TOPIC, self._on_command,
                                  messages.NEWEST)
         self._publish()
+        # also warms rclpy's logging (its first call scans every module: tens of ms)
+        self.get_logger().info(f'ready: {self._mode} time, {self.settings["rate_hz"]:g} Hz')
 
     def _apply(self, values: dict[str, Any]) -> None:
         params = MotorParameters(values['motor_gain'], values['motor_time_constant'],
@@ -160,11 +162,6 @@ class Sim(Node):
             self._clock_publisher.publish(ClockMessage(clock=now.to_msg()))
             self._awaiting = True
             self._last_publish = self._wall.now()
-
-    def _warn_once(self, key: str, text: str) -> None:
-        if key not in self._warned:
-            self._warned.add(key)
-            self.get_logger().warning(text)
 
 
 def main(args=None) -> None:

@@ -1,6 +1,7 @@
 """Feedback that stops, arrives late, goes backwards, jumps or turns NaN: the controller
 notices, never commands NaN, and aborts to 0 V where it cannot go on safely."""
 import math
+from collections import deque
 
 import numpy as np
 import pytest
@@ -8,7 +9,6 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.duration import Duration
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -33,6 +33,8 @@ class FaultyDrive(Node):
         self.model = MotorModel(MotorParameters(), 1e-3)
         self.voltage, self.commands, self.statuses, self.count = 0.0, [], [], 0
         self.started = None
+        self.history = deque(maxlen=20)
+        self.lag = 4
         self.states = self.create_publisher(JointState, messages.JOINT_STATES_TOPIC,
                                             messages.FRESHEST)
         self.trajectories = self.create_publisher(JointTrajectory, messages.TRAJECTORY_TOPIC,
@@ -56,45 +58,50 @@ class FaultyDrive(Node):
     def tick(self):
         self.model.step(self.voltage if math.isfinite(self.voltage) else 0.0)
         self.count += 1
+        # every sample keeps its true measurement time: late and out-of-order deliveries
+        # resend old samples, they do not lie about when they were taken
+        self.history.append((self.get_clock().now(), self.model.position, self.model.velocity))
         faulty = self.started is not None and self.elapsed() >= self.fault_at
-        position, stamp = self.model.position, self.get_clock().now()
+        stamp, position, velocity = self.history[-1]
         if faulty:
             if self.fault == 'stop':
                 return
-            if self.fault == 'late':
-                stamp = stamp - Duration(seconds=0.004)
-            if self.fault == 'backwards' and self.count % 5 == 0:
-                stamp = stamp - Duration(seconds=0.01)
+            if self.fault == 'late':  # delivered lag ms after it was measured
+                stamp, position, velocity = self.history[-1 - self.lag]
+            if self.fault == 'backwards' and self.count % 5 == 0:  # a 10 ms old one again
+                stamp, position, velocity = self.history[-11]
             if self.fault == 'jump':
                 position += 0.5
             if self.fault == 'nan':
                 position = math.nan
         message = JointState(name=['cover_joint'], position=[position],
-                             velocity=[self.model.velocity], effort=[0.0])
+                             velocity=[velocity], effort=[0.0])
         message.header.stamp = stamp.to_msg()
         self.states.publish(message)
 
 
-@pytest.mark.parametrize('fault, outcome, reason', [
-    ('stop', 'aborted', 'feedback older'),
-    ('nan', 'aborted', 'feedback older'),
-    ('jump', 'aborted', 'path error'),
-    ('late', 'succeeded', ''),
-    ('backwards', 'succeeded', ''),
+@pytest.mark.parametrize('fault, fault_at, outcome, reason', [
+    ('stop', 0.05, 'aborted', 'feedback older'),
+    ('nan', 0.05, 'aborted', 'feedback older'),
+    ('jump', 0.05, 'aborted', 'path error'),
+    ('late', 0.0, 'succeeded', ''),  # a transport delay of 4 ms throughout the move
+    ('backwards', 0.05, 'succeeded', ''),
 ])
-def test_bad_feedback(fault, outcome, reason):
+def test_bad_feedback(fault, fault_at, outcome, reason):
     context = Context()
     rclpy.init(context=context, domain_id=DOMAIN)
-    drive = FaultyDrive(fault, 0.05, context=context)
+    drive = FaultyDrive(fault, fault_at, context=context)
     controller = Controller(context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(drive)
     executor.add_node(controller)
+    # built before spinning: the executor runs in this thread and must not stall
+    message = messages.to_message(profile_points(plan(PlanRequest(0.0, MOVE, 0.2)).profile),
+                                  'cover_joint')
     try:
         for _ in range(300):
             executor.spin_once(timeout_sec=0.01)
-        points = profile_points(plan(PlanRequest(0.0, MOVE, 0.2)).profile)
-        drive.trajectories.publish(messages.to_message(points, 'cover_joint'))
+        drive.trajectories.publish(message)
         drive.started = drive.get_clock().now()
         while drive.elapsed() < 0.6:
             executor.spin_once(timeout_sec=0.01)
