@@ -27,7 +27,7 @@ def terminal(loop, after, timeout=10.0):
     return loop.wait_for_end(after, wall_timeout=timeout)
 
 
-def test_sim_dies_mid_motion_controller_aborts_to_zero_volts_then_recovers():
+def test_sim_dies_mid_motion_controller_aborts_to_zero_volts_then_recovers(capsys):
     loop = ClosedLoop(time_mode='realtime', domain_id=DOMAIN)
     try:
         recording = loop.client.recording
@@ -38,6 +38,8 @@ def test_sim_dies_mid_motion_controller_aborts_to_zero_volts_then_recovers():
         assert 'feedback older than feedback_timeout' in status['message']
         # the controller's own account: how old its last feedback was when it aborted
         age = float(status['message'].split('last received ')[1].split(' s')[0])
+        with capsys.disabled():
+            print(f'\n  sim died: controller aborted with feedback {age * 1e3:.1f} ms old', end='')
         assert FEEDBACK_TIMEOUT < age <= FEEDBACK_TIMEOUT + PERIOD + TIMER_JITTER, age
         sent = len(recording.voltages)
         loop.run_for(0.1)
