@@ -4,7 +4,6 @@ from __future__ import annotations
 import math
 from typing import Any, Optional
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.duration import Duration
 from rclpy.node import Node

@@ -12,7 +12,6 @@ import math
 from typing import Any, Optional
 
 import numpy as np
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data

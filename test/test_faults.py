@@ -6,7 +6,6 @@ when it dies time itself stops.
 import math
 
 import numpy as np
-import pytest
 
 from cover_planner.closed_loop import ClosedLoop
 

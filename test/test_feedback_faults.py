@@ -3,7 +3,6 @@ notices, never commands NaN, and aborts to 0 V where it cannot go on safely."""
 import math
 from collections import deque
 
-import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
