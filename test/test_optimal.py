@@ -177,8 +177,10 @@ def test_fixed_time_with_limits_meets_them_or_says_why(move, t3, limits):
     result = plan(PlanRequest(move[0], move[1], t3, limits=limits))
     if result.ok:
         assert max(limits.ratios(result.peaks).values(), default=0.0) <= 1.0
-        assert result.peaks.acceleration <= \
-            optimal_profile(move[0], move[1], t3).peaks().acceleration * (1 + 1e-9) or \
+        # the planned duration is the requested one on the nanosecond grid
+        assert result.profile.t3 == pytest.approx(t3, abs=0.5e-9)
+        assert result.peaks.acceleration <= optimal_profile(
+            move[0], move[1], result.profile.t3).peaks().acceleration * (1 + 1e-9) or \
             bool(limits.without('acceleration'))
     else:
         assert result.binding_limit in dict(limits.items())
