@@ -44,7 +44,8 @@ def summarise(name: str, report: MoveReport, loop: ClosedLoop) -> dict:
         'max_tracking_error_deg': math.degrees(report.value('max_tracking_error_rad')),
         'final_error_deg': math.degrees(report.final_error(points.duration + 0.1)),
         'peak_voltage_v': float(np.abs(sent[:, 1]).max()),
-        'control_rate_hz': (len(sent) - 1) / (sent[-1, 0] - sent[0, 0]),
+        # the controller's count of control periods from the start until it declared success
+        'control_rate_hz': report.value('control_periods') / (report.value('received') - start),
     }
 
 
