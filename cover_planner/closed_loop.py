@@ -7,6 +7,7 @@ one test session without sharing anything.
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -29,6 +30,7 @@ from trajectory_msgs.msg import JointTrajectory
 from cover_planner import messages
 from cover_planner.controller_node import Controller
 from cover_planner.planner_node import Planner
+from cover_planner.trajectory import PointTrajectory
 from cover_sim.sim_node import Sim
 
 TERMINAL = ('succeeded', 'aborted')
@@ -192,6 +194,11 @@ class MoveReport:
 
     def value(self, key: str) -> float:
         return float(self.status[key])
+
+    @functools.cached_property
+    def points(self) -> PointTrajectory:
+        """The trajectory the controller followed, as points."""
+        return messages.from_message(self.trajectory, self.trajectory.joint_names[0])
 
     @property
     def goal(self) -> float:

@@ -89,7 +89,6 @@ class Controller(Node):
         self._command = 0.0
         self._hold: Optional[float] = None  # position held after success
         self._timer = None
-        self._last_tick: Optional[float] = None
         self._ticked: Optional[Time] = None
         self._sent: deque[tuple[Time, float]] = deque(maxlen=SENT_HISTORY)
         self._elapsed = 0.0
@@ -188,8 +187,8 @@ class Controller(Node):
     # the control period ----------------------------------------------------------------
     def _on_tick(self) -> None:
         now = self.get_clock().now()
-        self._count_lateness()
         elapsed = (now - self._ticked).nanoseconds * 1e-9 if self._ticked else self._period
+        self._count_lateness(elapsed)
         if elapsed < 0.5 * self._period:
             # a timer catching up after a late period: eq. 29's derivative over so short
             # a step would amplify noise, so repeat the last command instead
@@ -228,7 +227,9 @@ class Controller(Node):
         settings = self.settings.values
         t = (now - motion.start).nanoseconds * 1e-9
         motion.periods += 1
-        reference, reference_velocity, _ = (float(x) for x in motion.points.sample(t))
+        # now for the error, mid-period for the feedforward: one evaluation for both
+        positions, velocities, accelerations = motion.points.sample([t, t + 0.5 * self._period])
+        reference, reference_velocity = float(positions[0]), float(velocities[0])
         error = reference - position
         rate = reference_velocity - velocity if settings['derivative'] == 'velocity' else None
         if abs(error) > settings['path_tolerance'] and t <= motion.points.duration:
@@ -236,8 +237,7 @@ class Controller(Node):
             return 0.0
         feedforward = 0.0
         if settings['feedforward']:
-            _, velocity, acceleration = motion.points.sample(t + 0.5 * self._period)
-            feedforward = float(self._model.voltage(velocity, acceleration))
+            feedforward = float(self._model.voltage(velocities[1], accelerations[1]))
         command = self._pid.update(error, feedforward, self._elapsed, rate)
         if t >= motion.points.duration:
             goal = float(motion.points.positions[-1])
@@ -282,15 +282,12 @@ class Controller(Node):
         a_d, b_d = self._model.discretise(duration)
         return a_d @ state + b_d * voltage
 
-    def _count_lateness(self) -> None:
-        """Wall-clock periods over 1.5x nominal while moving (realtime only)."""
-        if self.get_clock().ros_time_is_active:
+    def _count_lateness(self, elapsed: float) -> None:
+        """Periods over 1.5x nominal while moving (realtime only: simulated time is exact)."""
+        if self.get_clock().ros_time_is_active or self._state != 'moving':
             return
-        tick = time.perf_counter()
-        if self._last_tick is not None and self._motion is not None and self._state == 'moving':
-            if tick - self._last_tick > 1.5 * self._period:
-                self._motion.late_periods += 1
-        self._last_tick = tick
+        if elapsed > 1.5 * self._period:
+            self._motion.late_periods += 1
 
     # status -----------------------------------------------------------------------------
     def _abort(self, reason: str) -> None:

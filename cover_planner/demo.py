@@ -16,13 +16,12 @@ from typing import Optional, Sequence
 import numpy as np
 
 from cover_planner.closed_loop import ClosedLoop, MoveReport
-from cover_planner.messages import from_message
 from cover_sim.motor import MotorParameters
 
 
 def tracking_rows(report: MoveReport, motor: MotorParameters) -> tuple:
     """Times, planned and measured (position, velocity, acceleration) over the motion."""
-    points = from_message(report.trajectory, report.trajectory.joint_names[0])
+    points = report.points
     rows = report.measured()
     rows = rows[rows[:, 0] <= points.duration + 0.1]
     t = rows[:, 0]
@@ -33,7 +32,7 @@ def tracking_rows(report: MoveReport, motor: MotorParameters) -> tuple:
 
 
 def summarise(name: str, report: MoveReport, loop: ClosedLoop) -> dict:
-    points = from_message(report.trajectory, report.trajectory.joint_names[0])
+    points = report.points
     start, end = report.start, report.start + points.duration
     sent = np.array([(t, v) for t, v in loop.client.recording.voltages if start <= t <= end])
     return {
