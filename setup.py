@@ -26,7 +26,7 @@ setup(
             'planner = cover_planner.planner_node:main',
             'controller = cover_planner.controller_node:main',
             'sim = cover_sim.sim_node:main',
-            'cover-demo = cover_planner.demo:main',
+            'cover-demo = cover_sim.demo:main',
         ],
     },
 )

@@ -22,7 +22,7 @@ import rclpy  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
-from cover_planner.closed_loop import Client, ClosedLoop  # noqa: E402
+from cover_sim.closed_loop import Client, ClosedLoop  # noqa: E402
 
 DOMAIN = 91
 

@@ -25,7 +25,7 @@ from cover_planner.node_main import WarnOnce, run
 from cover_planner.node_params import Param, Settings
 from cover_planner.pid import IncrementalPid, PidGains
 from cover_planner.trajectory import PointTrajectory
-from cover_sim.motor import MotorParameters
+from cover_planner.motor import MotorParameters
 
 DEFAULT_GAINS = PidGains()
 SENT_HISTORY = 64  # voltages remembered for the prediction: 64 periods cover the timeout

@@ -36,7 +36,7 @@ from scipy import optimize
 from cover_planner.limits import Limits
 from cover_planner.profile import TIME_RESOLUTION, Profile, horner, on_time_grid, polynomial_derivatives, \
     quintic_hermite
-from cover_sim.motor import MotorParameters
+from cover_planner.motor import MotorParameters
 
 #: a11 over the acceleration phase's mean velocity at the optimum (derivation above)
 OPTIMAL_VELOCITY_RATIO = 11.0 / 6.0

@@ -16,7 +16,7 @@ from cover_planner.optimal import best_within_limits, minimum_time, optimal_prof
     shortest_duration
 from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, on_time_grid, paper_profile
 from cover_planner.search import subsection_search
-from cover_sim.motor import MotorParameters
+from cover_planner.motor import MotorParameters
 
 PAPER_B = 0.302
 PAPER_DURATION = 0.2

@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from cover_sim.motor import MotorParameters
+from cover_planner.motor import MotorParameters
 
 #: derivative orders sampled by Profile.sample
 ORDERS = ('position', 'velocity', 'acceleration', 'jerk')

@@ -23,7 +23,7 @@ from std_msgs.msg import Float64
 from cover_planner import messages
 from cover_planner.node_main import WarnOnce, run
 from cover_planner.node_params import Param, Settings
-from cover_sim.motor import MotorModel, MotorParameters
+from cover_planner.motor import MotorModel, MotorParameters
 
 PARAMS = [
     Param('joint_name', 'cover_joint', 'joint name in joint_states'),

@@ -10,7 +10,7 @@ from rclpy.parameter import Parameter
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from cover_planner import messages
-from cover_planner.closed_loop import ClosedLoop
+from cover_sim.closed_loop import ClosedLoop
 
 DOMAIN = 73
 

@@ -7,7 +7,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
 
-from cover_planner.closed_loop import Client, ClosedLoop
+from cover_sim.closed_loop import Client, ClosedLoop
 from cover_planner.planner_node import Planner
 
 DOMAIN = 71  # each ClosedLoop alive at the same time needs a domain of its own

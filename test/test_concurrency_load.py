@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from cover_planner.closed_loop import Client, ClosedLoop, overrides
+from cover_sim.closed_loop import Client, ClosedLoop, overrides
 
 DOMAIN = 85
 OPEN = math.radians(120.0)

@@ -1,5 +1,5 @@
 """The README's main job: cover-demo opens and closes, prints the table, writes Fig. 7-9."""
-from cover_planner import demo
+from cover_sim import demo
 
 
 def test_demo_prints_the_table_and_writes_the_plots(tmp_path, monkeypatch, capsys):

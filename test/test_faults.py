@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from cover_planner.closed_loop import ClosedLoop
+from cover_sim.closed_loop import ClosedLoop
 
 DOMAIN = 75
 FEEDBACK_TIMEOUT, PERIOD = 0.02, 1e-3

@@ -17,7 +17,7 @@ from cover_planner import messages
 from cover_planner.controller_node import Controller
 from cover_planner.plan import PlanRequest, plan
 from cover_planner.trajectory import profile_points
-from cover_sim.motor import MotorModel, MotorParameters
+from cover_planner.motor import MotorModel, MotorParameters
 
 DOMAIN = 79
 MOVE = math.radians(120.0)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from cover_sim.motor import MotorModel, MotorParameters
+from cover_planner.motor import MotorModel, MotorParameters
 
 
 def test_zoh_discretisation_matches_cont2discrete():

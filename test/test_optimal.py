@@ -12,7 +12,7 @@ from cover_planner.optimal import (OPTIMAL_PEAK_FACTOR, best_within_limits, mini
 from cover_planner.plan import Method, PlanRequest, PlanStatus, plan
 from cover_planner.profile import Profile, paper_profile
 from cover_planner.search import subsection_search
-from cover_sim.motor import MotorParameters
+from cover_planner.motor import MotorParameters
 
 MOVE = math.radians(120.0)
 MOTOR = MotorParameters()

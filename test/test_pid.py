@@ -4,7 +4,7 @@ import math
 import pytest
 
 from cover_planner.pid import PLANT_GAIN, PLANT_POLE, IncrementalPid, PidGains
-from cover_sim.motor import MotorModel, MotorParameters
+from cover_planner.motor import MotorModel, MotorParameters
 
 
 def test_default_gains_place_a_triple_pole_at_minus_100():

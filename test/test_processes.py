@@ -15,7 +15,7 @@ from rcl_interfaces.srv import GetParameters
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
-from cover_planner.closed_loop import Client
+from cover_sim.closed_loop import Client
 
 DOMAIN = 72
 BIN = Path(sys.executable).parent

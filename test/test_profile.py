@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 
 from cover_planner.optimal import optimal_profile, symmetric_profile
 from cover_planner.profile import Profile, paper_profile, peak_abs, quintic_hermite
-from cover_sim.motor import MotorParameters
+from cover_planner.motor import MotorParameters
 
 MOVE = math.radians(120.0)
 

@@ -10,7 +10,7 @@ import threading
 
 import pytest
 
-from cover_planner.closed_loop import ClosedLoop
+from cover_sim.closed_loop import ClosedLoop
 
 DOMAIN = 88
 CYCLES = int(os.environ.get('SOAK_CYCLES', 1000))

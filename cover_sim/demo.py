@@ -15,8 +15,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from cover_planner.closed_loop import ClosedLoop, MoveReport
-from cover_sim.motor import MotorParameters
+from cover_sim.closed_loop import ClosedLoop, MoveReport
+from cover_planner.motor import MotorParameters
 
 
 def tracking_rows(report: MoveReport, motor: MotorParameters) -> tuple:
