@@ -1,34 +1,33 @@
 """controller: follows cover/joint_trajectory with the paper's PID (eq. 29) at a fixed rate.
 
-Feedback is predicted forward over its age with the motor model and the
-voltage last sent, so a sample that is one period old (sim and controller in
-one executor, or transport delay) does not cost a period of phase lag.
+A thin adapter around control.ControlLaw. In realtime the control period
+runs on a thread of its own with a sleep-until-deadline loop, and joint_states
+is read from its queue once per period (polling.Polled), so no executor
+callback runs at 1 kHz; services, parameters and trajectories go through the
+executor as usual. With use_sim_time the period is a ROS timer on /clock,
+which the simulated-time sim advances one step per command.
 """
 from __future__ import annotations
 
-import math
+import threading
 import time
-from collections import deque
-from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Any
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
-from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
 from cover_planner import messages
+from cover_planner.control import DERIVATIVES, OK, ControlLaw, ControlSettings
+from cover_planner.motor import MotorParameters
 from cover_planner.node_main import WarnOnce, run
 from cover_planner.node_params import Param, Settings
-from cover_planner.pid import IncrementalPid, PidGains
-from cover_planner.trajectory import PointTrajectory
-from cover_planner.motor import MotorParameters
+from cover_planner.pid import PidGains
+from cover_planner.polling import Deadlines, Polled, ignore, take_all
 
 DEFAULT_GAINS = PidGains()
-SENT_HISTORY = 64  # voltages remembered for the prediction: 64 periods cover the timeout
 
 PARAMS = [
     Param('joint_name', 'cover_joint', 'joint to control'),
@@ -43,7 +42,7 @@ PARAMS = [
     Param('motor_time_constant', 0.0184, 'Tm of the model (s)', 0.0, 10.0, low_open=True),
     Param('derivative', 'velocity', 'D term from the velocity error (robust to timing jitter), '
                                     "or from eq. 29's second difference of the error",
-          choices=('difference', 'velocity')),
+          choices=DERIVATIVES),
     Param('predict_feedback', True, 'propagate feedback over its age with the model'),
     Param('feedback_timeout', 0.02, 'abort and command 0 V when feedback is older (s)',
           0.0, 10.0, low_open=True),
@@ -56,25 +55,17 @@ PARAMS = [
                                    'position (rad)', 0.0, 10.0, low_open=True),
 ]
 
-OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+LEVELS = {OK: DiagnosticStatus.OK, 'error': DiagnosticStatus.ERROR}
 
 
-@dataclass
-class _Feedback:
-    position: float
-    velocity: float
-    stamp: Time
-    received: Time
-
-
-@dataclass
-class _Motion:
-    points: PointTrajectory
-    start: Time
-    max_error: float = 0.0
-    final_error: float = math.nan
-    periods: int = 0
-    late_periods: int = 0
+def control_settings(values: dict[str, Any]) -> ControlSettings:
+    """The parameters as the control law takes them."""
+    gains = PidGains(values['kp'], values['ki'], values['kd'], values['max_voltage'])
+    model = MotorParameters(gain=values['motor_gain'], time_constant=values['motor_time_constant'])
+    return ControlSettings(values['rate_hz'], gains, values['feedforward'], values['derivative'],
+                           values['predict_feedback'], values['feedback_timeout'],
+                           values['path_tolerance'], values['goal_tolerance'],
+                           values['goal_time'], values['start_tolerance'], model)
 
 
 class Controller(Node):
@@ -82,23 +73,19 @@ class Controller(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('controller', **kwargs)
-        self._started_ns = time.time_ns()
-        self._feedback: Optional[_Feedback] = None
-        self._motion: Optional[_Motion] = None
-        self._state = 'idle'
-        self._command = 0.0
-        self._hold: Optional[float] = None  # position held after success
+        self._lock = threading.Lock()  # the law is used by the control thread and callbacks
+        self._simulated = bool(self.get_parameter('use_sim_time').value)
+        self._law = ControlLaw(realtime=not self._simulated, started=time.time_ns())
         self._timer = None
-        self._ticked: Optional[Time] = None
-        self._sent: deque[tuple[Time, float]] = deque(maxlen=SENT_HISTORY)
-        self._elapsed = 0.0
+        self._stop = threading.Event()
         self._warn_once = WarnOnce(self.get_logger())
         self.settings = Settings(self, PARAMS, self._apply)
         self._voltage = self.create_publisher(Float64, messages.VOLTAGE_TOPIC, messages.NEWEST)
         self._status = self.create_publisher(DiagnosticStatus, messages.STATUS_TOPIC,
                                              messages.LATCHED)
-        self.create_subscription(JointState, messages.JOINT_STATES_TOPIC, self._on_joint_state,
-                                 messages.FRESHEST)
+        self._feedback = self.create_subscription(
+            JointState, messages.JOINT_STATES_TOPIC, ignore, messages.FRESHEST,
+            callback_group=Polled())
         self.create_subscription(JointTrajectory, messages.TRAJECTORY_TOPIC,
                                  self._on_trajectory, messages.LATCHED)
         self._publish_status(OK, 'waiting for a trajectory')
@@ -107,209 +94,98 @@ class Controller(Node):
         values = self.settings.values
         self.get_logger().info(f'ready: {values["rate_hz"]:g} Hz, kp {values["kp"]:.4g}, '
                                f'ki {values["ki"]:.4g}, kd {values["kd"]:.4g}, '
-                               f'feedforward {values["feedforward"]}')
+                               f'feedforward {values["feedforward"]}, '
+                               f'{"simulated" if self._simulated else "realtime"} time')
+        self._thread = None
+        if not self._simulated:
+            self._thread = threading.Thread(target=self._run, name='control', daemon=True)
+            self._thread.start()
 
-    # settings -------------------------------------------------------------------------
     def _apply(self, values: dict[str, Any]) -> None:
-        gains = PidGains(values['kp'], values['ki'], values['kd'], values['max_voltage'])
-        period = 1.0 / values['rate_hz']
-        self._model = MotorParameters(gain=values['motor_gain'],
-                                      time_constant=values['motor_time_constant'])
-        self._pid = IncrementalPid(gains, period)
-        self._period = period
-        if self._timer is None or self._timer.timer_period_ns != int(period * 1e9):
+        settings = control_settings(values)
+        with self._lock:
+            self._law.configure(settings)
+        period_ns = round(settings.period * 1e9)
+        if self._simulated and (self._timer is None or self._timer.timer_period_ns != period_ns):
             if self._timer is not None:
                 self.destroy_timer(self._timer)
-            self._timer = self.create_timer(period, self._on_tick)
+            self._timer = self.create_timer(settings.period, self._tick)
 
-    # inputs ---------------------------------------------------------------------------
-    def _on_joint_state(self, message: JointState) -> None:
-        name = self.settings['joint_name']
-        if name not in message.name:
-            return
-        index = list(message.name).index(name)
-        if index >= len(message.position) or index >= len(message.velocity):
-            self._warn_once('feedback', f'joint_states without position/velocity for {name!r}')
-            return
-        position, velocity = float(message.position[index]), float(message.velocity[index])
-        if not (math.isfinite(position) and math.isfinite(velocity)):
-            self._warn_once('feedback', f'non-finite feedback ignored: {position}, {velocity}')
-            return
-        stamp = Time.from_msg(message.header.stamp, clock_type=self.get_clock().clock_type)
-        if self._feedback is not None and stamp < self._feedback.stamp:
-            self._warn_once('order', 'feedback stamped earlier than the last one ignored')
-            return
-        self._feedback = _Feedback(position, velocity, stamp, self.get_clock().now())
-        if self._motion is not None and self._state == 'moving':
-            t = (stamp - self._motion.start).nanoseconds * 1e-9
-            if 0.0 <= t <= self._motion.points.duration:
-                error = abs(float(self._motion.points.sample(t)[0]) - position)
-                self._motion.max_error = max(self._motion.max_error, error)
+    def destroy_node(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=1.0)
+        super().destroy_node()
 
-    def _on_trajectory(self, message: JointTrajectory, info) -> None:
-        try:
-            points = messages.from_message(message, self.settings['joint_name'])
-            self._check_start(points, info)
-        except ValueError as error:
-            self._refuse(str(error))
-            return
-        start = self.get_clock().now()
-        if message.header.stamp.sec or message.header.stamp.nanosec:
-            start = Time.from_msg(message.header.stamp, clock_type=self.get_clock().clock_type)
-        self._motion = _Motion(points, start)
-        self._hold = None
-        self._pid.reset()
-        self._state = 'moving'
-        self._publish_status(OK, f'following {len(points.times)} points over '
-                                 f'{points.duration:.4f} s')
-
-    def _check_start(self, points: PointTrajectory, info) -> None:
-        source = info.get('source_timestamp', 0) if isinstance(info, dict) else 0
-        if source and source < self._started_ns:
-            raise ValueError('trajectory was published before this controller started: '
-                             'not replayed')
-        if self._feedback is None:
-            raise ValueError('no feedback on joint_states yet')
-        if self._state == 'moving':
-            raise ValueError('a motion is running: wait for it to end')
-        distance = abs(points.positions[0] - self._feedback.position)
-        if distance > self.settings['start_tolerance']:
-            raise ValueError(f'first point {points.positions[0]:.6g} rad is {distance:.3g} rad '
-                             f'from the measured position {self._feedback.position:.6g} rad')
-
-    def _refuse(self, reason: str) -> None:
-        self.get_logger().error(f'trajectory refused: {reason}')
-        if self._state != 'moving':
-            self._state = 'aborted'
-            self._hold = None
-        self._publish_status(ERROR, f'trajectory refused: {reason}')
-
-    # the control period ----------------------------------------------------------------
-    def _on_tick(self) -> None:
-        now = self.get_clock().now()
-        elapsed = (now - self._ticked).nanoseconds * 1e-9 if self._ticked else self._period
-        self._count_lateness(elapsed)
-        if elapsed < 0.5 * self._period:
-            # a timer catching up after a late period: eq. 29's derivative over so short
-            # a step would amplify noise, so repeat the last command instead
-            self._voltage.publish(Float64(data=float(self._command)))
-            return
-        self._ticked = now
-        # a late timer: eq. 29 with the period that really passed, within reason
-        self._elapsed = min(elapsed, 5.0 * self._period)
-        command = self._control(now)
-        if not math.isfinite(command):
-            self._abort(f'non-finite command {command!r}')
-            command = 0.0
-        self._command = command
-        self._sent.append((now, command))
-        self._voltage.publish(Float64(data=float(command)))
-
-    def _control(self, now: Time) -> float:
-        feedback = self._feedback
-        active = self._state == 'moving' or self._hold is not None
-        if not active:
-            return 0.0
-        timeout = self.settings['feedback_timeout']
-        age = math.inf if feedback is None else (now - feedback.received).nanoseconds * 1e-9
-        if age > timeout:
-            if self._state == 'moving':
-                self._abort(f'feedback older than feedback_timeout {timeout:g} s '
-                            f'(last received {age:.4f} s ago)')
-            return 0.0
-        position, velocity = self._predicted_state(feedback, now)
-        rate = -velocity if self.settings['derivative'] == 'velocity' else None
-        if self._hold is not None:
-            return self._pid.update(self._hold - position, period=self._elapsed, error_rate=rate)
-        return self._follow(self._motion, now, position, velocity)
-
-    def _follow(self, motion: _Motion, now: Time, position: float, velocity: float) -> float:
-        settings = self.settings.values
-        t = (now - motion.start).nanoseconds * 1e-9
-        motion.periods += 1
-        # now for the error, mid-period for the feedforward: one evaluation for both
-        positions, velocities, accelerations = motion.points.sample([t, t + 0.5 * self._period])
-        reference, reference_velocity = float(positions[0]), float(velocities[0])
-        error = reference - position
-        rate = reference_velocity - velocity if settings['derivative'] == 'velocity' else None
-        if abs(error) > settings['path_tolerance'] and t <= motion.points.duration:
-            self._abort(f'path error {error:.4g} rad above path_tolerance')
-            return 0.0
-        feedforward = 0.0
-        if settings['feedforward']:
-            feedforward = float(self._model.voltage(velocities[1], accelerations[1]))
-        command = self._pid.update(error, feedforward, self._elapsed, rate)
-        if t >= motion.points.duration:
-            goal = float(motion.points.positions[-1])
-            if abs(goal - position) <= settings['goal_tolerance']:
-                motion.final_error = goal - position
-                self._hold = goal
-                self._set_state('succeeded', OK, f'within {settings["goal_tolerance"]:g} rad '
-                                                 f'of the goal')
-            elif t > motion.points.duration + settings['goal_time']:
-                motion.final_error = goal - position
-                self._abort(f'goal not reached within goal_time: error {goal - position:.4g} rad')
-                return 0.0
-        return command
-
-    def _predicted_state(self, feedback: _Feedback, now: Time) -> tuple[float, float]:
-        """The position now, from feedback stamped earlier and the voltages sent since.
-
-        feedback_timeout bounds the age; the prediction keeps the error signal
-        smooth when a sample arrives late or twice, which the derivative term
-        of eq. 29 would otherwise turn into a kick of Kd / T per radian. Each
-        voltage is taken to act from when it was sent until the next one.
-        """
-        if not self.settings['predict_feedback'] or now <= feedback.stamp:
-            return feedback.position, feedback.velocity
-        state = np.array([feedback.position, feedback.velocity])
-        since = feedback.stamp
-        voltage = 0.0
-        for sent, command in self._sent:
-            if sent <= since:
-                voltage = command
+    # the control period -----------------------------------------------------------------
+    def _run(self) -> None:
+        """Realtime: one tick per period boundary of the monotonic clock."""
+        deadlines = Deadlines(round(self._law.settings.period * 1e9))
+        while not self._stop.is_set() and self.context.ok():
+            remaining = deadlines.remaining()
+            if remaining > 0:
+                self._stop.wait(remaining * 1e-9)
                 continue
-            if sent >= now:
-                break
-            state = self._advance(state, voltage, (sent - since).nanoseconds * 1e-9)
-            since, voltage = sent, command
-        state = self._advance(state, voltage, (now - since).nanoseconds * 1e-9)
-        return float(state[0]), float(state[1])
+            deadlines.period_ns = round(self._law.settings.period * 1e9)
+            deadlines.advance()
+            try:
+                self._tick()
+            except Exception:  # noqa: BLE001 - only a shut-down context ends the loop
+                if self.context.ok():
+                    raise
+                return
 
-    def _advance(self, state: np.ndarray, voltage: float, duration: float) -> np.ndarray:
-        if duration <= 0.0:
-            return state
-        a_d, b_d = self._model.discretise(duration)
-        return a_d @ state + b_d * voltage
+    def _tick(self) -> None:
+        with self._lock:
+            self._take_feedback()
+            command = self._law.tick(self.get_clock().now().nanoseconds)
+            events = self._law.take_events()
+        self._voltage.publish(Float64(data=float(command)))
+        self._report(events)
 
-    def _count_lateness(self, elapsed: float) -> None:
-        """Periods over 1.5x nominal while moving (realtime only: simulated time is exact)."""
-        if self.get_clock().ros_time_is_active or self._state != 'moving':
-            return
-        if elapsed > 1.5 * self._period:
-            self._motion.late_periods += 1
+    def _take_feedback(self) -> None:
+        name = self.settings['joint_name']
+        for message, _ in take_all(self._feedback):
+            if name not in message.name:
+                continue
+            index = list(message.name).index(name)
+            if index >= len(message.position) or index >= len(message.velocity):
+                self._warn_once('feedback', f'joint_states without position/velocity for {name!r}')
+                continue
+            stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+            problem = self._law.feedback(float(message.position[index]),
+                                         float(message.velocity[index]), stamp)
+            if problem:
+                self._warn_once(*problem)
+
+    # trajectories ---------------------------------------------------------------------
+    def _on_trajectory(self, message: JointTrajectory, info) -> None:
+        published = info.get('source_timestamp', 0) if isinstance(info, dict) else 0
+        stamp = message.header.stamp
+        start = stamp.sec * 1_000_000_000 + stamp.nanosec if stamp.sec or stamp.nanosec else None
+        with self._lock:
+            self._take_feedback()
+            try:
+                points = messages.from_message(message, self.settings['joint_name'])
+                self._law.accept(points, self.get_clock().now().nanoseconds, start, published)
+            except ValueError as error:
+                self._law.refuse(str(error))
+            events = self._law.take_events()
+        self._report(events)
 
     # status -----------------------------------------------------------------------------
-    def _abort(self, reason: str) -> None:
-        self.get_logger().error(f'motion aborted: {reason}')
-        self._hold = None
-        self._pid.reset()
-        self._set_state('aborted', ERROR, reason)
+    def _report(self, events: list[tuple[str, str]]) -> None:
+        for level, text in events:
+            if level == OK:
+                self.get_logger().info(text)
+            else:
+                self.get_logger().error(text)
+            self._publish_status(level, text)
 
-    def _set_state(self, state: str, level: bytes, message: str) -> None:
-        self._state = state
-        self._publish_status(level, message)
-
-    def _publish_status(self, level: bytes, message: str) -> None:
-        motion = self._motion
-        values = {'state': self._state,
-                  'goal_position_rad': repr(float(motion.points.positions[-1])) if motion else 'nan',
-                  'final_error_rad': repr(motion.final_error) if motion else 'nan',
-                  'max_tracking_error_rad': repr(motion.max_error) if motion else 'nan',
-                  'trajectory_start_s': repr(motion.start.nanoseconds * 1e-9) if motion else 'nan',
-                  'late_periods': motion.late_periods if motion else 0,
-                  'control_periods': motion.periods if motion else 0}
-        self._status.publish(messages.status_message(level, self.get_name(), message, values))
+    def _publish_status(self, level: str, text: str) -> None:
+        with self._lock:
+            values = self._law.status_values()
+        self._status.publish(messages.status_message(LEVELS[level], self.get_name(), text, values))
 
 
 def main(args=None) -> None:

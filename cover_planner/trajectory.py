@@ -7,6 +7,7 @@ degree <= 5. Pure numpy; the ROS message conversion is in messages.py.
 """
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -41,6 +42,9 @@ class PointTrajectory:
                                  self.accelerations[:-1], self.positions[1:],
                                  self.velocities[1:], self.accelerations[1:], heights)
         object.__setattr__(self, '_derivatives', polynomial_derivatives(coeffs, 3))
+        # plain floats for state_at(), which the controller calls every period: a handful
+        # of scalar operations is several times faster in Python than a numpy call
+        object.__setattr__(self, '_scalar', (self.times.tolist(), coeffs.tolist()))
 
     @property
     def duration(self) -> float:
@@ -51,6 +55,19 @@ class PointTrajectory:
         if len(self.times) == 1:
             return 0.0
         return float(peak_abs(self._derivatives[2], np.diff(self.times)))
+
+    def state_at(self, t: float) -> tuple[float, float, float]:
+        """sample() at one time, in pure Python: position, velocity, acceleration."""
+        times, coeffs = self._scalar
+        if t < times[0] or t > times[-1] or len(times) == 1:
+            return float(self.positions[0] if t < times[-1] else self.positions[-1]), 0.0, 0.0
+        segment = min(bisect.bisect_right(times, t) - 1, len(coeffs) - 1)
+        c0, c1, c2, c3, c4, c5 = coeffs[segment]
+        tau = t - times[segment]
+        position = c0 + tau * (c1 + tau * (c2 + tau * (c3 + tau * (c4 + tau * c5))))
+        velocity = c1 + tau * (2.0 * c2 + tau * (3.0 * c3 + tau * (4.0 * c4 + tau * 5.0 * c5)))
+        acceleration = 2.0 * c2 + tau * (6.0 * c3 + tau * (12.0 * c4 + tau * 20.0 * c5))
+        return position, velocity, acceleration
 
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity and acceleration at times t; first point before the start,

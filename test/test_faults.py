@@ -36,7 +36,7 @@ def test_sim_dies_mid_motion_controller_aborts_to_zero_volts_then_recovers(capsy
         assert status['state'] == 'aborted'
         assert 'feedback older than feedback_timeout' in status['message']
         # the controller's own account: how old its last feedback was when it aborted
-        age = float(status['message'].split('last received ')[1].split(' s')[0])
+        age = float(status['message'].split('stamped ')[1].split(' s')[0])
         with capsys.disabled():
             print(f'\n  sim died: controller aborted with feedback {age * 1e3:.1f} ms old', end='')
         assert FEEDBACK_TIMEOUT < age <= FEEDBACK_TIMEOUT + PERIOD + TIMER_JITTER, age

@@ -1,0 +1,282 @@
+"""The controller's control law, with no ROS in it: sampling, PID, feedforward,
+feedback prediction and supervision, one call per control period.
+
+Times are integer nanoseconds on the controller's clock; feedback stamps are
+on the same clock (system time in realtime, /clock in simulated time), so the
+age of a sample is judged by its stamp, not by when it happened to arrive.
+Everything per period is pure-Python scalar arithmetic: this runs at 1 kHz in
+a Python process that shares two cores with the sim.
+
+States: idle -> moving -> succeeded | aborted. Each state change is queued as
+an event (level, message) that the node turns into a motion status.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Optional
+
+from cover_planner.motor import MotorParameters
+from cover_planner.pid import IncrementalPid, PidGains
+from cover_planner.plant import motor_step
+from cover_planner.trajectory import PointTrajectory
+
+IDLE, MOVING, SUCCEEDED, ABORTED = 'idle', 'moving', 'succeeded', 'aborted'
+OK, ERROR = 'ok', 'error'
+DERIVATIVES = ('velocity', 'difference')
+#: voltages remembered for the prediction; 64 periods cover feedback_timeout at 1 kHz
+SENT_HISTORY = 64
+#: a late period counts as at most this many nominal periods in eq. 29
+MAX_PERIODS_PER_TICK = 5.0
+NS = 1e-9
+
+
+@dataclass(frozen=True)
+class ControlSettings:
+    """What the control law needs to know; SI units."""
+
+    rate_hz: float = 1000.0
+    gains: PidGains = PidGains()
+    feedforward: bool = True
+    derivative: str = 'velocity'  # velocity error (robust to jitter) or eq. 29's difference
+    predict_feedback: bool = True
+    feedback_timeout: float = 0.02
+    path_tolerance: float = 0.1
+    goal_tolerance: float = 1.7e-4
+    goal_time: float = 0.5
+    start_tolerance: float = 0.02
+    model: MotorParameters = MotorParameters()
+
+    def __post_init__(self) -> None:
+        if self.derivative not in DERIVATIVES:
+            raise ValueError(f'derivative must be one of {", ".join(DERIVATIVES)}, '
+                             f'got {self.derivative!r}')
+        for name in ('rate_hz', 'feedback_timeout', 'path_tolerance', 'goal_tolerance',
+                     'start_tolerance'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f'{name} must be finite and > 0, got {value!r}')
+
+    @property
+    def period(self) -> float:
+        return 1.0 / self.rate_hz
+
+
+@dataclass
+class Feedback:
+    """The newest measured state and the instant it holds (ns)."""
+
+    position: float
+    velocity: float
+    stamp: int
+
+
+@dataclass
+class Motion:
+    """The trajectory being followed, from start (ns), and what was measured on it."""
+
+    points: PointTrajectory
+    start: int
+    max_error: float = 0.0
+    final_error: float = math.nan
+    periods: int = 0
+    late_periods: int = 0
+
+
+@dataclass
+class ControlLaw:
+    """One trajectory at a time; a voltage for every period."""
+
+    settings: ControlSettings = field(default_factory=ControlSettings)
+    realtime: bool = True  # count late periods (simulated time has none)
+    started: int = 0  # when the controller started (ns): older trajectories are not replayed
+
+    def __post_init__(self) -> None:
+        self.state = IDLE
+        self.motion: Optional[Motion] = None
+        self.feedback_sample: Optional[Feedback] = None
+        self.command = 0.0
+        self.events: list[tuple[str, str]] = []
+        self._hold: Optional[float] = None  # position held after success
+        self._ticked: Optional[int] = None
+        self._sent: deque[tuple[int, float]] = deque(maxlen=SENT_HISTORY)
+        self.configure(self.settings)
+
+    def configure(self, settings: ControlSettings) -> None:
+        """New settings; the motion in progress goes on (the PID restarts if its gains or
+        period change)."""
+        if not hasattr(self, '_pid') or (settings.gains, settings.period) != \
+                (self.settings.gains, self.settings.period):
+            self._pid = IncrementalPid(settings.gains, settings.period)
+        self.settings = settings
+
+    # inputs -----------------------------------------------------------------------------
+    def feedback(self, position: float, velocity: float, stamp: int) -> Optional[tuple[str, str]]:
+        """Take a measured state; returns (kind, reason) when it is ignored."""
+        if not (math.isfinite(position) and math.isfinite(velocity)):
+            return 'non-finite', f'non-finite feedback ignored: {position}, {velocity}'
+        if self.feedback_sample is not None and stamp < self.feedback_sample.stamp:
+            return 'order', 'feedback stamped earlier than the last one ignored'
+        self.feedback_sample = Feedback(position, velocity, stamp)
+        motion = self.motion
+        if motion is not None and self.state == MOVING:
+            t = (stamp - motion.start) * NS
+            if 0.0 <= t <= motion.points.duration:
+                error = abs(motion.points.state_at(t)[0] - position)
+                motion.max_error = max(motion.max_error, error)
+        return None
+
+    def accept(self, points: PointTrajectory, now: int, start: Optional[int] = None,
+               published: Optional[int] = None) -> None:
+        """Follow points from start (ns; now if None), or ValueError saying why not.
+
+        published is the message's source timestamp (ns), when known.
+        """
+        if published and published < self.started:
+            raise ValueError('trajectory was published before this controller started: '
+                             'not replayed')
+        if self.feedback_sample is None:
+            raise ValueError('no feedback on joint_states yet')
+        if self.state == MOVING:
+            raise ValueError('a motion is running: wait for it to end')
+        measured = self.feedback_sample.position
+        distance = abs(float(points.positions[0]) - measured)
+        if distance > self.settings.start_tolerance:
+            raise ValueError(f'first point {points.positions[0]:.6g} rad is {distance:.3g} rad '
+                             f'from the measured position {measured:.6g} rad')
+        self.motion = Motion(points, now if start is None else start)
+        self._hold = None
+        self._pid.reset()
+        self._set(MOVING, OK, f'following {len(points.times)} points over '
+                              f'{points.duration:.4f} s')
+
+    def refuse(self, reason: str) -> None:
+        """A trajectory could not be taken: a running motion goes on, otherwise aborted."""
+        if self.state != MOVING:
+            self.state = ABORTED
+            self._hold = None
+        self.events.append((ERROR, f'trajectory refused: {reason}'))
+
+    # the control period -----------------------------------------------------------------
+    def tick(self, now: int) -> float:
+        """The voltage for the period that starts now (ns)."""
+        period = self.settings.period
+        elapsed = (now - self._ticked) * NS if self._ticked is not None else period
+        if self.realtime and self.state == MOVING and elapsed > 1.5 * period:
+            self.motion.late_periods += 1
+        if elapsed < 0.5 * period:
+            # a timer catching up after a late period: eq. 29's derivative over so short
+            # a step would amplify noise, so repeat the last command instead
+            return self.command
+        self._ticked = now
+        command = self._control(now, min(elapsed, MAX_PERIODS_PER_TICK * period))
+        if not math.isfinite(command):
+            self._abort(f'non-finite command {command!r}')
+            command = 0.0
+        self.command = command
+        self._sent.append((now, command))
+        return command
+
+    def _control(self, now: int, elapsed: float) -> float:
+        if self.state != MOVING and self._hold is None:
+            return 0.0
+        sample = self.feedback_sample
+        timeout = self.settings.feedback_timeout
+        age = math.inf if sample is None else (now - sample.stamp) * NS
+        if age > timeout:
+            if self.state == MOVING:
+                self._abort(f'feedback older than feedback_timeout {timeout:g} s '
+                            f'(newest sample stamped {age:.4f} s ago)')
+            return 0.0
+        position, velocity = self._predicted(sample, now)
+        if self._hold is not None:
+            rate = -velocity if self.settings.derivative == 'velocity' else None
+            return self._pid.update(self._hold - position, period=elapsed, error_rate=rate)
+        return self._follow(now, elapsed, position, velocity)
+
+    def _follow(self, now: int, elapsed: float, position: float, velocity: float) -> float:
+        settings, motion = self.settings, self.motion
+        points = motion.points
+        t = (now - motion.start) * NS
+        motion.periods += 1
+        reference, reference_velocity, _ = points.state_at(t)
+        error = reference - position
+        if abs(error) > settings.path_tolerance and t <= points.duration:
+            self._abort(f'path error {error:.4g} rad above path_tolerance')
+            return 0.0
+        feedforward = 0.0
+        if settings.feedforward:
+            # at mid-period: the voltage is held for the whole period (zero-order hold)
+            _, velocity_mid, acceleration_mid = points.state_at(t + 0.5 * settings.period)
+            feedforward = settings.model.voltage(velocity_mid, acceleration_mid)
+        rate = reference_velocity - velocity if settings.derivative == 'velocity' else None
+        command = self._pid.update(error, feedforward, elapsed, rate)
+        if t >= points.duration:
+            command = self._supervise_goal(t, position, command)
+        return command
+
+    def _supervise_goal(self, t: float, position: float, command: float) -> float:
+        settings, motion = self.settings, self.motion
+        goal = float(motion.points.positions[-1])
+        if abs(goal - position) <= settings.goal_tolerance:
+            motion.final_error = goal - position
+            self._hold = goal
+            self._set(SUCCEEDED, OK, f'within {settings.goal_tolerance:g} rad of the goal')
+        elif t > motion.points.duration + settings.goal_time:
+            motion.final_error = goal - position
+            self._abort(f'goal not reached within goal_time: error {goal - position:.4g} rad')
+            return 0.0
+        return command
+
+    def _predicted(self, sample: Feedback, now: int) -> tuple[float, float]:
+        """The state now, from a sample stamped earlier and the voltages sent since.
+
+        The age is at most feedback_timeout (checked before). Each voltage acts
+        from when it was sent until the next one, as the zero-order hold does;
+        this keeps the error smooth when a sample is late, which eq. 29's
+        derivative would otherwise turn into a kick of Kd / T per radian.
+        """
+        position, velocity = sample.position, sample.velocity
+        if not self.settings.predict_feedback or now <= sample.stamp:
+            return position, velocity
+        model, since, voltage = self.settings.model, sample.stamp, 0.0
+        for sent, command in self._sent:
+            if sent <= since:
+                voltage = command
+                continue
+            if sent >= now:
+                break
+            position, velocity = motor_step(model, position, velocity, voltage,
+                                            (sent - since) * NS)
+            since, voltage = sent, command
+        return motor_step(model, position, velocity, voltage, (now - since) * NS)
+
+    # status -----------------------------------------------------------------------------
+    def _abort(self, reason: str) -> None:
+        self._hold = None
+        self._pid.reset()
+        self._set(ABORTED, ERROR, f'motion aborted: {reason}')
+
+    def _set(self, state: str, level: str, message: str) -> None:
+        self.state = state
+        self.events.append((level, message))
+
+    def take_events(self) -> list[tuple[str, str]]:
+        """The state changes since the last call, oldest first."""
+        events, self.events = self.events, []
+        return events
+
+    def status_values(self) -> dict[str, object]:
+        """The motion status' key/values (interface.md), SI units."""
+        motion = self.motion
+        if motion is None:
+            return {'state': self.state, 'goal_position_rad': 'nan', 'final_error_rad': 'nan',
+                    'max_tracking_error_rad': 'nan', 'trajectory_start_s': 'nan',
+                    'late_periods': 0, 'control_periods': 0}
+        return {'state': self.state,
+                'goal_position_rad': repr(float(motion.points.positions[-1])),
+                'final_error_rad': repr(motion.final_error),
+                'max_tracking_error_rad': repr(motion.max_error),
+                'trajectory_start_s': repr(motion.start * NS),
+                'late_periods': motion.late_periods, 'control_periods': motion.periods}
