@@ -20,6 +20,9 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: reliable, depth 1: commands, newest wins
 NEWEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+#: joint_states as joint_state_broadcaster publishes it: reliable, volatile, so that
+#: default-QoS and sensor-data subscribers both receive it
+STATES = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 #: best effort, depth 1: feedback for control, so a late reader gets the newest
 #: sample, not a backlog (matches sensor-data and reliable publishers alike)
 FRESHEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)

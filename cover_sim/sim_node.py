@@ -1,29 +1,35 @@
-"""sim: the motor of eq. 23-26 as a node, stepped by zero-order hold, publishing joint_states.
+"""sim: the motor of eq. 23-26 as a node, integrated exactly (zero-order hold), publishing
+joint_states.
 
-realtime mode steps on a wall-clock timer, as hardware would. simulated
-mode owns /clock: it publishes the state at t_k, waits until the
-controller's command for that step arrives (or step_timeout of wall time
-passes), then steps to t_k+1, so the closed loop is deterministic and runs
-as fast as the machine allows.
+realtime mode runs on a thread of its own: it sleeps until the next period
+boundary or the next command, whichever comes first (commands are polled
+from their queue, no executor callback per message), integrates exactly the
+time that passed and publishes the state stamped with the one clock reading
+it was integrated to. simulated mode owns /clock: it publishes the state at
+t_k, waits until the controller's command for that step arrives (or
+step_timeout of wall time passes), then steps to t_k+1, so the closed loop is
+deterministic and runs as fast as the machine allows.
 """
 from __future__ import annotations
 
 import math
+import random
+import threading
 from typing import Any, Optional
 
-import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
-from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from cover_planner import messages
+from cover_planner.motor import MotorParameters
 from cover_planner.node_main import WarnOnce, run
 from cover_planner.node_params import Param, Settings
-from cover_planner.motor import MotorModel, MotorParameters
+from cover_planner.plant import Plant
+from cover_planner.polling import Deadlines, Polled, Waiter, ignore, take_all
+from cover_sim.drive import Drive
 
 PARAMS = [
     Param('joint_name', 'cover_joint', 'joint name in joint_states'),
@@ -51,67 +57,96 @@ PARAMS = [
 
 
 class Sim(Node):
-    """Holds the last (clamped, finite) voltage and integrates the plant exactly."""
+    """The drive and plant behind joint_states and cover/voltage_command."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__('sim', **kwargs)
-        self._model: Optional[MotorModel] = None
-        self._timer = None
-        self._voltage = 0.0
-        self._command_time = None  # when the held voltage arrived, in the sim's time
+        self._lock = threading.Lock()  # the drive is used by the sim thread and callbacks
+        self._drive: Optional[Drive] = None
+        self._mode: Optional[str] = None
         self._awaiting = False
-        self._stepped: Optional[Time] = None  # realtime: when the state was last advanced
         self._warn_once = WarnOnce(self.get_logger())
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_publish = self._wall.now()
         self.settings = Settings(self, PARAMS, self._apply)
         self._states = self.create_publisher(JointState, messages.JOINT_STATES_TOPIC,
-                                             qos_profile_sensor_data)
-        self._clock_publisher = self.create_publisher(ClockMessage, '/clock', 10)
-        self.create_subscription(Float64, messages.VOLTAGE_TOPIC, self._on_command,
-                                 messages.NEWEST)
+                                             messages.STATES)
+        self._state = JointState(name=[self.settings['joint_name']], position=[0.0],
+                                 velocity=[0.0], effort=[0.0])
+        self._stop = threading.Event()
+        self._thread = None
+        if self._mode == 'simulated':
+            self._clock_publisher = self.create_publisher(ClockMessage, '/clock', 10)
+            self.create_subscription(Float64, messages.VOLTAGE_TOPIC, self._on_command,
+                                     messages.NEWEST)
+            self.create_timer(self.settings['step_timeout'], self._on_step_timeout,
+                              clock=self._wall)
+        else:
+            self._commands = self.create_subscription(Float64, messages.VOLTAGE_TOPIC, ignore,
+                                                      messages.NEWEST, callback_group=Polled())
         self._publish()
         # also warms rclpy's logging (its first call scans every module: tens of ms)
         self.get_logger().info(f'ready: {self._mode} time, {self.settings["rate_hz"]:g} Hz')
+        if self._mode == 'realtime':
+            self._thread = threading.Thread(target=self._run, name='sim', daemon=True)
+            self._thread.start()
 
     def _apply(self, values: dict[str, Any]) -> None:
-        params = MotorParameters(values['motor_gain'], values['motor_time_constant'],
-                                 values['inertia'], values['damping'], values['load_gain'])
-        period = 1.0 / values['rate_hz']
-        if self._model is None:
-            self._model = MotorModel(params, period, position=values['initial_position'])
-            self._sim_time = 0
-            self._rng = np.random.default_rng(values['noise_seed'])
-        elif (params, period) != (self._model.params, self._model.period):
-            self._model = MotorModel(params, period, self._model.position, self._model.velocity)
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-        if values['time_mode'] == 'simulated':
-            self._timer = self.create_timer(values['step_timeout'], self._on_step_timeout,
-                                            clock=self._wall)
-        else:
-            self._timer = self.create_timer(period, self._step_and_publish)
-        self._mode = values['time_mode']
+        if self._mode is not None and values['time_mode'] != self._mode:
+            raise ValueError(f'time_mode is {self._mode!r} until the sim restarts')
+        motor = MotorParameters(values['motor_gain'], values['motor_time_constant'],
+                                values['inertia'], values['damping'], values['load_gain'])
+        with self._lock:
+            if self._drive is None:
+                self._mode = values['time_mode']
+                self._noise = random.Random(values['noise_seed'])
+                start = 0 if self._mode == 'simulated' else self.get_clock().now().nanoseconds
+                self._drive = Drive(Plant(motor, position=values['initial_position']), start)
+            elif motor != self._drive.plant.motor:
+                plant = self._drive.plant
+                self._drive.plant = Plant(motor, position=plant.position, velocity=plant.velocity)
+            self._drive.configure(values['max_voltage'], values['command_timeout'],
+                                  values['load_torque'])
+            self._period_ns = round(1e9 / values['rate_hz'])
 
-    # time -------------------------------------------------------------------------------
-    def _now(self) -> Time:
-        if self._mode == 'simulated':
-            return Time(nanoseconds=self._sim_time)
-        return self.get_clock().now()
+    def destroy_node(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=1.0)
+        super().destroy_node()
 
+    # realtime ---------------------------------------------------------------------------
+    def _run(self) -> None:
+        """Sleep until the next period boundary or command; integrate; publish."""
+        deadlines = Deadlines(self._period_ns)
+        waiter = Waiter(self._commands, self.context)
+        while not self._stop.is_set() and self.context.ok():
+            try:
+                remaining = deadlines.remaining()
+                if remaining > 0:
+                    waiter.wait(remaining)
+                    self._take_commands()
+                    continue
+                deadlines.period_ns = self._period_ns
+                deadlines.advance()
+                with self._lock:
+                    self._say(self._drive.advance_to(self.get_clock().now().nanoseconds))
+                self._publish()
+            except Exception:  # noqa: BLE001 - only a shut-down context ends the loop
+                if self.context.ok():
+                    raise
+                return
+
+    def _take_commands(self) -> None:
+        for message, _ in take_all(self._commands):
+            with self._lock:
+                self._say(self._drive.command(message.data, self.get_clock().now().nanoseconds))
+
+    # simulated --------------------------------------------------------------------------
     def _on_command(self, message: Float64) -> None:
-        voltage = message.data
-        limit = self.settings['max_voltage']
-        if not math.isfinite(voltage):
-            self._warn_once('nan', f'non-finite voltage {voltage!r} treated as 0 V')
-            voltage = 0.0
-        elif abs(voltage) > limit:
-            self._warn_once('clamp', f'voltage {voltage:g} V clamped to +-{limit:g} V')
-        if self._mode == 'realtime':
-            self._advance_to(self.get_clock().now())  # the old voltage acted until now
-        self._voltage = min(max(voltage, -limit), limit)
-        self._command_time = self._now()
-        if self._mode == 'simulated' and self._awaiting:
+        with self._lock:
+            self._say(self._drive.command(message.data, self._drive.time))
+        if self._awaiting:
             self._step_and_publish()
 
     def _on_step_timeout(self) -> None:
@@ -120,45 +155,35 @@ class Sim(Node):
             self._step_and_publish()
 
     def _step_and_publish(self) -> None:
-        model = self._model
         self._awaiting = False
-        if self._mode == 'simulated':
-            model.step(self._held_voltage(), self.settings['load_torque'])
-            self._sim_time += int(round(model.period * 1e9))
-        else:
-            self._advance_to(self.get_clock().now())
+        with self._lock:
+            self._say(self._drive.advance_to(self._drive.time + self._period_ns))
         self._publish()
 
-    def _advance_to(self, now: Time) -> None:
-        """Realtime: integrate exactly the time that passed with the voltage held, so a
-        late timer does not slow the plant and each command acts from its arrival."""
-        model = self._model
-        elapsed = (now - self._stepped).nanoseconds * 1e-9 if self._stepped else 0.0
-        self._stepped = now
-        if elapsed > 0.0:
-            model.step(self._held_voltage(), self.settings['load_torque'], elapsed)
-
-    def _held_voltage(self) -> float:
-        timeout = self.settings['command_timeout']
-        if self._command_time is None:
-            return 0.0
-        if (self._now() - self._command_time).nanoseconds * 1e-9 > timeout:
-            if self._voltage != 0.0:
-                self.get_logger().warning(f'no command for {timeout:g} s: 0 V')
-            self._voltage = 0.0
-        return self._voltage
+    # output -----------------------------------------------------------------------------
+    def _say(self, problems: list[tuple[str, str]]) -> None:
+        for kind, text in problems:
+            if kind == 'timeout':
+                self.get_logger().warning(text)
+            else:
+                self._warn_once(kind, text)
 
     def _publish(self) -> None:
-        now = self._now()
-        model = self._model
-        noise = self.settings['position_noise']
-        measured = model.position + (self._rng.normal(0.0, noise) if noise > 0.0 else 0.0)
-        state = JointState(name=[self.settings['joint_name']], position=[measured],
-                           velocity=[model.velocity], effort=[model.torque()])
-        state.header.stamp = now.to_msg()
+        """The state at the instant the drive has integrated to, stamped with that instant."""
+        with self._lock:
+            drive, noise = self._drive, self.settings['position_noise']
+            plant, now = drive.plant, drive.time
+            state = self._state
+            state.position[0] = plant.position + (self._noise.gauss(0.0, noise) if noise else 0.0)
+            state.velocity[0] = plant.velocity
+            state.effort[0] = plant.torque()
+        state.name[0] = self.settings['joint_name']
+        state.header.stamp.sec, state.header.stamp.nanosec = divmod(now, 1_000_000_000)
         self._states.publish(state)
         if self._mode == 'simulated':
-            self._clock_publisher.publish(ClockMessage(clock=now.to_msg()))
+            clock = ClockMessage()
+            clock.clock.sec, clock.clock.nanosec = divmod(now, 1_000_000_000)
+            self._clock_publisher.publish(clock)
             self._awaiting = True
             self._last_publish = self._wall.now()
 
