@@ -17,6 +17,7 @@ planner:
     sample_period: 0.0                  # 0 = points at the phase boundaries only
     goal_tolerance: 0.001
     rest_velocity: 0.05
+    state_timeout: 0.5
 
 controller:
   ros__parameters:

@@ -130,10 +130,10 @@ class Controller(Node):
             deadlines.advance()
             try:
                 self._tick()
-            except Exception:  # noqa: BLE001 - only a shut-down context ends the loop
-                if self.context.ok():
-                    raise
-                return
+            except Exception:  # noqa: BLE001 - only shutting down ends the loop quietly
+                if self._stop.is_set() or not self.context.ok():
+                    return
+                raise
 
     def _tick(self) -> None:
         with self._lock:

@@ -6,6 +6,7 @@ import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
 
@@ -22,10 +23,19 @@ class WarnOnce:
             self._logger.warning(text)
 
 
+#: how long a Python thread may hold the GIL while another waits for it (default 5 ms):
+#: a control period is 1 ms, so the control thread must not wait behind a callback
+SWITCH_INTERVAL = 1e-4
+
+
 def run(node_class, args=None) -> None:
+    """init, spin, shut down; SIGINT or SIGTERM end it with exit status 0."""
+    sys.setswitchinterval(SWITCH_INTERVAL)
     rclpy.init(args=args)
+    node = None
     try:
-        rclpy.spin(node_class())
+        node = node_class()
+        rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, InvalidParameterTypeException, InvalidParameterValueException) as error:
@@ -37,4 +47,9 @@ def run(node_class, args=None) -> None:
             raise
         # SIGTERM shut the context down while the executor was waiting: a clean stop
     finally:
-        rclpy.try_shutdown()
+        if node is not None:
+            node.destroy_node()
+        try:
+            rclpy.try_shutdown()
+        except RCLError:
+            pass  # a signal shut the context down between try_shutdown's check and its call

@@ -1,4 +1,9 @@
-"""planner: serves cover/open and cover/close, publishes the planned cover/joint_trajectory."""
+"""planner: serves cover/open and cover/close, publishes the planned cover/joint_trajectory.
+
+The planner needs the measured state only when a request comes, so joint_states is
+not a callback at 1 kHz: its newest sample is taken from the queue on request
+(polling.Polled), and refused when it is older than state_timeout.
+"""
 from __future__ import annotations
 
 import math
@@ -7,7 +12,7 @@ from typing import Any, Optional
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -17,6 +22,7 @@ from cover_planner.limits import Limits
 from cover_planner.node_main import run
 from cover_planner.node_params import Param, Settings
 from cover_planner.plan import Method, PlanRequest, plan
+from cover_planner.polling import Polled, ignore, take_all
 from cover_planner.trajectory import profile_points
 
 PENDING_GRACE = 1.0  # s past a published motion's end without word from the controller
@@ -39,6 +45,8 @@ PARAMS = [
           0.0, 1.0),
     Param('goal_tolerance', 1e-3, 'refuse a request already this close to its target (rad)',
           0.0, 1.0),
+    Param('state_timeout', 0.5, 'refuse a request when the newest joint state is older (s)',
+          0.0, 3600.0, low_open=True),
     Param('rest_velocity', 0.05, 'refuse a request while the joint moves faster (rad/s)',
           0.0, 100.0, low_open=True),
 ]
@@ -51,13 +59,14 @@ class Planner(Node):
         super().__init__('planner', **kwargs)
         self._position: Optional[float] = None
         self._velocity = 0.0
+        self._stamp = None
         self._motion_state = 'idle'
         self._pending_until = None  # published, not yet confirmed by the controller
         self.settings = Settings(self, PARAMS, self._check)
         self._publisher = self.create_publisher(JointTrajectory, messages.TRAJECTORY_TOPIC,
                                                 messages.LATCHED)
-        self.create_subscription(JointState, messages.JOINT_STATES_TOPIC, self._on_joint_state,
-                                 qos_profile_sensor_data)
+        self._states = self.create_subscription(JointState, messages.JOINT_STATES_TOPIC, ignore,
+                                                messages.FRESHEST, callback_group=Polled())
         self.create_subscription(DiagnosticStatus, messages.STATUS_TOPIC, self._on_status,
                                  messages.LATCHED)
         self.create_service(Trigger, messages.OPEN_SERVICE,
@@ -75,15 +84,18 @@ class Planner(Node):
         if values['min_time'] and values['method'] == Method.SEARCH.value:
             raise ValueError('min_time works with methods optimal and paper_b, not search')
 
-    def _on_joint_state(self, message: JointState) -> None:
+    def _take_joint_states(self) -> None:
         name = self.settings['joint_name']
-        if name not in message.name:
-            return
-        index = list(message.name).index(name)
-        if index < len(message.position) and math.isfinite(message.position[index]):
-            self._position = float(message.position[index])
-            velocity = message.velocity[index] if index < len(message.velocity) else 0.0
-            self._velocity = float(velocity) if math.isfinite(velocity) else math.inf
+        for message, _ in take_all(self._states):
+            if name not in message.name:
+                continue
+            index = list(message.name).index(name)
+            if index < len(message.position) and math.isfinite(message.position[index]):
+                self._position = float(message.position[index])
+                velocity = message.velocity[index] if index < len(message.velocity) else 0.0
+                self._velocity = float(velocity) if math.isfinite(velocity) else math.inf
+                self._stamp = Time.from_msg(message.header.stamp,
+                                            clock_type=self.get_clock().clock_type)
 
     def _on_status(self, message: DiagnosticStatus) -> None:
         values = {kv.key: kv.value for kv in message.values}
@@ -105,8 +117,13 @@ class Planner(Node):
     def _plan_and_publish(self, target_name: str) -> tuple[bool, str]:
         values = self.settings.values
         target = values[target_name]
+        self._take_joint_states()
         if self._position is None:
             return False, f'no joint state received yet for {values["joint_name"]!r}'
+        age = (self.get_clock().now() - self._stamp).nanoseconds * 1e-9
+        if age > values['state_timeout']:
+            return False, (f'the newest joint state is {age:.3g} s old (state_timeout '
+                           f'{values["state_timeout"]:g} s): is the drive running?')
         pending = self._pending_until is not None and self.get_clock().now() < self._pending_until
         if self._motion_state == 'moving' or pending or \
                 abs(self._velocity) > values['rest_velocity']:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any, Optional
@@ -28,6 +29,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from cover_planner import messages
+from cover_planner.node_main import SWITCH_INTERVAL
 from cover_planner.controller_node import Controller
 from cover_planner.planner_node import Planner
 from cover_planner.trajectory import PointTrajectory
@@ -91,6 +93,7 @@ class ClosedLoop:
     def __init__(self, time_mode: str = 'simulated', domain_id: Optional[int] = None,
                  planner: Optional[dict] = None, controller: Optional[dict] = None,
                  sim: Optional[dict] = None) -> None:
+        sys.setswitchinterval(SWITCH_INTERVAL)  # as the executables do: see node_main
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.time_mode = time_mode

@@ -132,10 +132,10 @@ class Sim(Node):
                 with self._lock:
                     self._say(self._drive.advance_to(self.get_clock().now().nanoseconds))
                 self._publish()
-            except Exception:  # noqa: BLE001 - only a shut-down context ends the loop
-                if self.context.ok():
-                    raise
-                return
+            except Exception:  # noqa: BLE001 - only shutting down ends the loop quietly
+                if self._stop.is_set() or not self.context.ok():
+                    return
+                raise
 
     def _take_commands(self) -> None:
         for message, _ in take_all(self._commands):
