@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
@@ -26,6 +26,8 @@ class WarnOnce:
 #: how long a Python thread may hold the GIL while another waits for it (default 5 ms):
 #: a control period is 1 ms, so the control thread must not wait behind a callback
 SWITCH_INTERVAL = 1e-4
+#: longest wait of the main loop between checks that the node is still to run (s)
+SPIN_TIMEOUT = 0.2
 
 
 def run(node_class, args=None) -> None:
@@ -35,7 +37,12 @@ def run(node_class, args=None) -> None:
     node = None
     try:
         node = node_class()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        # a bounded wait, so that a signal that shut the context down (or raised
+        # KeyboardInterrupt) ends the loop even if it did not wake the executor
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, InvalidParameterTypeException, InvalidParameterValueException) as error:

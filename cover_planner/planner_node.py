@@ -73,6 +73,9 @@ class Planner(Node):
                             lambda request, response: self._serve('open', response))
         self.create_service(Trigger, messages.CLOSE_SERVICE,
                             lambda request, response: self._serve('close', response))
+        # also warms rclpy's logging (its first call scans every module: tens of ms)
+        self.get_logger().info(f'ready: open {self.settings["open_position"]:.6g} rad, '
+                               f'closed {self.settings["closed_position"]:.6g} rad')
 
     @staticmethod
     def _check(values: dict[str, Any]) -> None:
