@@ -12,8 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cover_planner.profile import TIME_RESOLUTION, Profile, horner, peak_abs, polynomial_derivatives, \
-    quintic_hermite
+from cover_planner.motor import MotorParameters
+from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, horner, peak_abs, \
+    polynomial_derivatives, quintic_hermite
 
 #: joint_trajectory_controller rejects a last point that moves faster than this
 REST_EPSILON = float(np.finfo(float).eps)
@@ -45,6 +46,22 @@ class PointTrajectory:
     @property
     def duration(self) -> float:
         return float(self.times[-1])
+
+    def coefficients(self, order: int = 0) -> np.ndarray:
+        """(segments, 6) ascending coefficients of each segment's d^order theta / dt^order,
+        in local time from the segment's first point (order 0..2)."""
+        return self._derivatives[order]
+
+    def peaks(self, motor: MotorParameters = MotorParameters()) -> Peaks:
+        """Peak |velocity|, |acceleration|, |jerk|, |voltage| and |torque| of the
+        interpolated trajectory, analytically (as Profile.peaks)."""
+        if len(self.times) == 1:
+            return Peaks(0.0, 0.0, 0.0, 0.0, 0.0)
+        vel, acc = self._derivatives[1], self._derivatives[2]
+        jerk = np.zeros_like(acc)
+        jerk[:, :-1] = acc[:, 1:] * np.arange(1, acc.shape[1])
+        stacked = np.stack([vel, acc, jerk, motor.voltage(vel, acc), motor.torque(vel, acc)])
+        return Peaks(*(float(x) for x in peak_abs(stacked, np.diff(self.times))))
 
     def peak_acceleration(self) -> float:
         """Largest |acceleration| of the interpolated trajectory, from the roots of jerk."""

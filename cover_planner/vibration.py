@@ -6,8 +6,10 @@ Pure Python; no ROS. The sim integrates it, the planner plans against it.
 """
 from __future__ import annotations
 
+import cmath
 import math
 from dataclasses import dataclass
+from typing import Callable, Sequence
 
 #: interface.md's defaults
 DEFAULT_DAMPING = 0.02
@@ -53,3 +55,205 @@ def check_tolerance(tolerance: float) -> float:
         raise ValueError(f'frequency tolerance must be in [0, 1) so that the band stays above '
                          f'0 Hz, got {tolerance!r}')
     return tolerance
+
+
+# --- Residual vibration A of interface.md, in closed form ----------------------------------
+#
+# On a piece where a(t) is a polynomial P, the integral of P(t) e^{s t} has the closed form
+# e^{s t} Q(t) with Q = sum_i (-1)^i P^(i) / s^(i+1). Summed over pieces, only the jumps of
+# a and its derivatives at the breakpoints remain (a = 0 outside the motion), so
+#
+#     int_0^T a(t) e^{s (t - T)} dt = sum_b e^{s (t_b - T)} (-w) sum_i w^i D_bi,  w = -1/s,
+#
+# with D_bi = a^(i)(t_b-) - a^(i)(t_b+). Referring the exponent to T keeps every factor <= 1.
+
+
+def _shifted(coefficients: Sequence[float], h: float) -> list[float]:
+    """Taylor coefficients of P(h + u) from those of P(u) (synthetic division)."""
+    c = list(coefficients)
+    n = len(c)
+    for k in range(n - 1):
+        for i in range(n - 2, k - 1, -1):
+            c[i] += h * c[i + 1]
+    return c
+
+
+def _derivatives(taylor: Sequence[float]) -> list[float]:
+    """P^(i)(0) = i! c_i."""
+    return [c * math.factorial(i) for i, c in enumerate(taylor)]
+
+
+@dataclass(frozen=True)
+class Spectrum:
+    """A motion's acceleration as its breakpoints and derivative jumps D_bi, so that
+    int a(t) e^{s (t - T)} dt costs one exponential per breakpoint and frequency."""
+
+    times: tuple[float, ...]
+    jumps: tuple[tuple[float, ...], ...]
+
+    @classmethod
+    def of(cls, breakpoints: Sequence[float],
+           coefficients: Sequence[Sequence[float]]) -> 'Spectrum':
+        """Acceleration with ascending coefficients per piece, in local time from each
+        piece's start breakpoint; len(breakpoints) == len(coefficients) + 1."""
+        breakpoints = [float(t) for t in breakpoints]
+        if len(breakpoints) != len(coefficients) + 1 or len(coefficients) == 0:
+            raise ValueError(f'need one more breakpoint than pieces, got {len(breakpoints)} '
+                             f'breakpoints for {len(coefficients)} pieces')
+        degree = max(len(c) for c in coefficients)
+        zero = [0.0] * degree
+        left = zero
+        jumps = []
+        for k, piece in enumerate(coefficients):
+            piece = [float(c) for c in piece] + [0.0] * (degree - len(piece))
+            right = _derivatives(piece)
+            jumps.append(tuple(a - b for a, b in zip(left, right)))
+            left = _derivatives(_shifted(piece, breakpoints[k + 1] - breakpoints[k]))
+        jumps.append(tuple(left))
+        return cls(tuple(breakpoints), tuple(jumps))
+
+    @property
+    def duration(self) -> float:
+        return self.times[-1]
+
+    def transform(self, s: complex) -> complex:
+        """int_0^T a(t) e^{s (t - T)} dt, exactly."""
+        w = -1.0 / s
+        end = self.times[-1]
+        total = 0j
+        for t, jump in zip(self.times, self.jumps):
+            inner = 0j
+            for d in reversed(jump):
+                inner = inner * w + d
+            total += cmath.exp(s * (t - end)) * inner
+        return -w * total
+
+    def residual(self, mode: Mode) -> float:
+        """A = (L / wd) e^{-zeta wn T} |int_0^T a e^{(zeta wn + j wd) t} dt| (m)."""
+        s = complex(mode.damping * mode.natural_frequency, mode.damped_frequency)
+        return mode.lever / mode.damped_frequency * abs(self.transform(s))
+
+    def band_residual(self, mode: Mode, tolerance: float) -> tuple[float, float]:
+        """Worst A over (1 -+ tolerance) mode.frequency and the frequency (Hz) where it is."""
+        return worst_over_band(self.residual, mode, tolerance, self.duration)
+
+
+def residual_vibration(breakpoints: Sequence[float], coefficients: Sequence[Sequence[float]],
+                       mode: Mode) -> float:
+    """A of interface.md for piecewise polynomial acceleration (ascending, local time)."""
+    return Spectrum.of(breakpoints, coefficients).residual(mode)
+
+
+def band_residual(breakpoints: Sequence[float], coefficients: Sequence[Sequence[float]],
+                  mode: Mode, tolerance: float) -> float:
+    """Worst A over the band (1 -+ tolerance) mode.frequency."""
+    return Spectrum.of(breakpoints, coefficients).band_residual(mode, tolerance)[0]
+
+
+#: band samples per 1/T Hz, the shortest period of A(w) over frequency for a motion of
+#: length T (the transform of a function on [0, T]); |.|^2 varies at most twice as fast
+SAMPLES_PER_PERIOD = 8
+GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+REFINE_STEPS = 40
+
+
+def worst_over_band(residual: Callable[[Mode], float], mode: Mode, tolerance: float,
+                    span: float, samples_per_period: int = SAMPLES_PER_PERIOD,
+                    refine_steps: int = REFINE_STEPS) -> tuple[float, float]:
+    """Largest residual(mode at f) over f in (1 -+ tolerance) mode.frequency, and that f.
+
+    A(f) of a motion (or shaping) lasting span s varies over no less than 1/span Hz:
+    samples that close give every local maximum a bracket, which golden-section refines.
+    """
+    check_tolerance(tolerance)
+    low, high = mode.frequency * (1.0 - tolerance), mode.frequency * (1.0 + tolerance)
+    if high == low:
+        return residual(mode), mode.frequency
+    count = max(3, math.ceil((high - low) * span * samples_per_period) + 1)
+    step = (high - low) / (count - 1)
+    grid = [low + k * step for k in range(count)]
+    values = [residual(mode.scaled(f / mode.frequency)) for f in grid]
+    best, where = max(zip(values, grid))
+    for k in range(1, count - 1):
+        if values[k] >= values[k - 1] and values[k] >= values[k + 1] and \
+                values[k] >= 0.5 * best:
+            value, f = _golden_max(residual, mode, grid[k - 1], grid[k + 1], refine_steps)
+            if value > best:
+                best, where = value, f
+    return best, where
+
+
+def _golden_max(residual: Callable[[Mode], float], mode: Mode, a: float, b: float,
+                steps: int) -> tuple[float, float]:
+    """Golden-section search for the maximum of residual over [a, b] (Hz)."""
+    at = lambda f: residual(mode.scaled(f / mode.frequency))  # noqa: E731
+    c, d = b - GOLDEN * (b - a), a + GOLDEN * (b - a)
+    fc, fd = at(c), at(d)
+    for _ in range(steps):
+        if fc > fd:
+            b, d, fd = d, c, fc
+            c = b - GOLDEN * (b - a)
+            fc = at(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + GOLDEN * (b - a)
+            fd = at(d)
+    return (fc, c) if fc > fd else (fd, d)
+
+
+def deflection(breakpoints: Sequence[float],
+               coefficients: Sequence[Sequence[float]], mode: Mode, t: float) -> float:
+    """Tip deflection q(t) (m) from rest at t = 0, during or after the motion.
+
+    q(t) = -(L / wd) Im e^{p t} int_0^t a e^{-p tau} dtau, p = -zeta wn + j wd,
+    from the closed form of the motion cut at t.
+    """
+    if t <= breakpoints[0]:
+        return 0.0
+    cut_points, cut_coefficients = _cut(breakpoints, coefficients, t)
+    s = complex(mode.damping * mode.natural_frequency, -mode.damped_frequency)
+    spectrum = Spectrum.of(cut_points, cut_coefficients)
+    value = spectrum.transform(s) * cmath.exp(-s * (t - spectrum.duration)) \
+        if t > spectrum.duration else spectrum.transform(s)
+    return -mode.lever / mode.damped_frequency * value.imag
+
+
+def _cut(breakpoints: Sequence[float], coefficients: Sequence[Sequence[float]],
+         t: float) -> tuple[list[float], list[Sequence[float]]]:
+    """The pieces up to time t (all of them when t is past the end)."""
+    points, pieces = [float(breakpoints[0])], []
+    for k, piece in enumerate(coefficients):
+        if breakpoints[k] >= t:
+            break
+        pieces.append(piece)
+        points.append(min(float(breakpoints[k + 1]), t))
+    return points, pieces
+
+
+def peak_deflection(breakpoints: Sequence[float], coefficients: Sequence[Sequence[float]],
+                    mode: Mode) -> tuple[float, float]:
+    """Largest |q(t)| during the motion, 0 <= t <= T, and its time (s).
+
+    q(t) is smooth; samples a tenth of a damped period apart bracket each extremum,
+    which golden-section refines.
+    """
+    end = float(breakpoints[-1])
+    count = max(3, math.ceil(end * mode.frequency * 10.0) + 1)
+    grid = [end * k / (count - 1) for k in range(count)]
+    magnitude = lambda t: abs(deflection(breakpoints, coefficients, mode, t))  # noqa: E731
+    values = [magnitude(t) for t in grid]
+    best, where = max(zip(values, grid))
+    for k in range(1, count - 1):
+        if values[k] >= values[k - 1] and values[k] >= values[k + 1] and \
+                values[k] >= 0.5 * best:
+            a, b = grid[k - 1], grid[k + 1]
+            for _ in range(REFINE_STEPS):
+                c, d = b - GOLDEN * (b - a), a + GOLDEN * (b - a)
+                if magnitude(c) > magnitude(d):
+                    b = d
+                else:
+                    a = c
+            value = magnitude(0.5 * (a + b))
+            if value > best:
+                best, where = value, 0.5 * (a + b)
+    return best, where
