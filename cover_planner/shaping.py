@@ -15,13 +15,13 @@ from __future__ import annotations
 import cmath
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
 from cover_planner.profile import TIME_RESOLUTION, Profile, on_time_grid
 from cover_planner.trajectory import PointTrajectory
-from cover_planner.vibration import Mode, Spectrum, worst_over_band
+from cover_planner.vibration import Mode, Spectrum, pole, worst_over_band
 
 #: Klipper's EI: residual vibration allowed at the nominal frequency (1 / 20)
 EI_TOLERANCE = 0.05
@@ -50,7 +50,11 @@ class Shaper:
 
     def factor(self, mode: Mode) -> float:
         """V = |sum A_i e^{s (t_i - t_n)}|: residual of the shaped motion over the base's."""
-        s = complex(mode.damping * mode.natural_frequency, mode.damped_frequency)
+        return self.factor_at(mode.frequency, mode.damping)
+
+    def factor_at(self, frequency: float, damping: float) -> float:
+        """V for a mode given as plain numbers (Hz, zeta)."""
+        s, _ = pole(frequency, damping)
         end = self.times[-1]
         return abs(sum(a * cmath.exp(s * (t - end)) for t, a in zip(self.times, self.amplitudes)))
 
@@ -165,9 +169,13 @@ class ShapedMotion:
 
     def band_residual(self, mode: Mode, tolerance: float) -> tuple[float, float]:
         """Worst A over the band and where (Hz)."""
-        spectrum = base_spectrum(self.base)
-        return worst_over_band(lambda m: spectrum.residual(m) * self.shaper.factor(m), mode,
-                               tolerance, self.duration)
+        return worst_over_band(self.amplitude(mode), mode, tolerance, self.duration)
+
+    def amplitude(self, mode: Mode) -> Callable[[float], float]:
+        """A(f) (f in Hz) at mode's damping and lever: base A times shaper factor."""
+        spectrum, shaper = base_spectrum(self.base), self.shaper
+        zeta, lever = mode.damping, mode.lever
+        return lambda f: spectrum.amplitude(f, zeta, lever) * shaper.factor_at(f, zeta)
 
 
 def base_spectrum(profile: Profile) -> Spectrum:

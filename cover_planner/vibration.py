@@ -130,12 +130,24 @@ class Spectrum:
 
     def residual(self, mode: Mode) -> float:
         """A = (L / wd) e^{-zeta wn T} |int_0^T a e^{(zeta wn + j wd) t} dt| (m)."""
-        s = complex(mode.damping * mode.natural_frequency, mode.damped_frequency)
-        return mode.lever / mode.damped_frequency * abs(self.transform(s))
+        return self.amplitude(mode.frequency, mode.damping, mode.lever)
+
+    def amplitude(self, frequency: float, damping: float, lever: float) -> float:
+        """A for a mode given as plain numbers (Hz, zeta, m): the band searches call this."""
+        s, damped = pole(frequency, damping)
+        return lever / damped * abs(self.transform(s))
 
     def band_residual(self, mode: Mode, tolerance: float) -> tuple[float, float]:
         """Worst A over (1 -+ tolerance) mode.frequency and the frequency (Hz) where it is."""
-        return worst_over_band(self.residual, mode, tolerance, self.duration)
+        return worst_over_band(lambda f: self.amplitude(f, mode.damping, mode.lever), mode,
+                               tolerance, self.duration)
+
+
+def pole(frequency: float, damping: float) -> tuple[complex, float]:
+    """s = zeta wn + j wd of interface.md's integral, and wd (rad/s), for f in Hz."""
+    natural = 2.0 * math.pi * frequency
+    damped = natural * math.sqrt(1.0 - damping * damping)
+    return complex(damping * natural, damped), damped
 
 
 def residual_vibration(breakpoints: Sequence[float], coefficients: Sequence[Sequence[float]],
@@ -157,10 +169,10 @@ GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 REFINE_STEPS = 40
 
 
-def worst_over_band(residual: Callable[[Mode], float], mode: Mode, tolerance: float,
+def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: float,
                     span: float, samples_per_period: int = SAMPLES_PER_PERIOD,
                     refine_steps: int = REFINE_STEPS) -> tuple[float, float]:
-    """Largest residual(mode at f) over f in (1 -+ tolerance) mode.frequency, and that f.
+    """Largest residual(f) over f in (1 -+ tolerance) mode.frequency (Hz), and that f.
 
     A(f) of a motion (or shaping) lasting span s varies over no less than 1/span Hz:
     samples that close give every local maximum a bracket, which golden-section refines.
@@ -168,25 +180,24 @@ def worst_over_band(residual: Callable[[Mode], float], mode: Mode, tolerance: fl
     check_tolerance(tolerance)
     low, high = mode.frequency * (1.0 - tolerance), mode.frequency * (1.0 + tolerance)
     if high == low:
-        return residual(mode), mode.frequency
+        return residual(mode.frequency), mode.frequency
     count = max(3, math.ceil((high - low) * span * samples_per_period) + 1)
     step = (high - low) / (count - 1)
     grid = [low + k * step for k in range(count)]
-    values = [residual(mode.scaled(f / mode.frequency)) for f in grid]
+    values = [residual(f) for f in grid]
     best, where = max(zip(values, grid))
     for k in range(1, count - 1):
         if values[k] >= values[k - 1] and values[k] >= values[k + 1] and \
                 values[k] >= 0.5 * best:
-            value, f = _golden_max(residual, mode, grid[k - 1], grid[k + 1], refine_steps)
+            value, f = _golden_max(residual, grid[k - 1], grid[k + 1], refine_steps)
             if value > best:
                 best, where = value, f
     return best, where
 
 
-def _golden_max(residual: Callable[[Mode], float], mode: Mode, a: float, b: float,
+def _golden_max(at: Callable[[float], float], a: float, b: float,
                 steps: int) -> tuple[float, float]:
-    """Golden-section search for the maximum of residual over [a, b] (Hz)."""
-    at = lambda f: residual(mode.scaled(f / mode.frequency))  # noqa: E731
+    """Golden-section search for the maximum of at(f) over [a, b] (Hz)."""
     c, d = b - GOLDEN * (b - a), a + GOLDEN * (b - a)
     fc, fd = at(c), at(d)
     for _ in range(steps):

@@ -1,0 +1,248 @@
+"""Vibration-aware planning: every plan meets A <= bound over the band, or is refused.
+
+Method: the least-peak-acceleration profile (optimal.optimal_profile) of a base duration Tb,
+convolved with a positive input shaper. The candidates are the rigid profile itself, the
+standard shapers (ZV, ZVD, EI, ZVDD at the nominal mode) and chains of ZV shapers whose zeros
+are spread over the band (Chebyshev nodes, a few widths and centres): zeros where the band
+needs them, and shorter than ZVDD when the band allows. A shaped motion's residual is the
+base's times the shaper's factor (shaping.py), so a band costs a few exponentials per
+frequency. Shaping lowers the peaks, so each candidate's base is shortened to the fastest one
+whose shaped motion meets the limits; then Tb grows, if need be, until the band bound holds.
+
+- fixed time T: among the candidates that fit into T (Tb = T - shaper length) and meet the
+  limits and the bound, the least peak acceleration;
+- min time: the shortest Tb + shaper length within every limit and the bound.
+
+The authoritative figures (peaks, A, band A) are those of the points the controller
+rebuilds (a quintic Hermite through all breakpoints), computed exactly.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Union
+
+import numpy as np
+
+from cover_planner.limits import Limits
+from cover_planner.motor import MotorParameters
+from cover_planner.optimal import optimal_profile
+from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, on_time_grid
+from cover_planner.shaping import IDENTITY, Shaper, ShapedMotion, base_spectrum, \
+    points_spectrum, standard_shapers, zv_chain
+from cover_planner.trajectory import PointTrajectory, profile_points
+from cover_planner.vibration import Mode, check_tolerance, worst_over_band
+
+Motion = Union[Profile, ShapedMotion]
+
+#: Chebyshev nodes of ZV chains: chain lengths, widths (x tolerance) and centre shifts
+CHAIN_LENGTHS = (2, 3, 4)
+CHAIN_WIDTHS = (0.6, 1.0, 1.4)
+CHAIN_CENTRES = (0.0, 0.5)
+#: samples of a shaped motion for its peaks while searching (exact peaks settle the result)
+PEAK_SAMPLES = 240
+#: the band is searched for a bound this much tighter, so exact checks rarely reject
+DESIGN_MARGIN = 0.98
+#: Tb steps (in damped periods) when the band bound needs a longer base, and how many
+BAND_STEP = 1.0 / 16.0
+BAND_STEPS = 32
+#: golden-section steps per local maximum while searching (settle() refines fully)
+SEARCH_REFINE = 8
+NEWTON_STEPS = 3
+
+
+@dataclass(frozen=True)
+class VibrationPlan:
+    """A motion (a Profile when no shaping is needed), its points and exact figures."""
+
+    motion: Motion
+    points: PointTrajectory
+    peaks: Peaks
+    residual: float
+    band_residual: float
+
+    @property
+    def duration(self) -> float:
+        return float(self.points.duration)
+
+    @property
+    def shaper(self) -> Optional[Shaper]:
+        return self.motion.shaper if isinstance(self.motion, ShapedMotion) else None
+
+
+@dataclass(frozen=True)
+class VibrationSpec:
+    """The mode planned for, the bound on A (m) and the band's relative half-width."""
+
+    mode: Mode
+    bound: float
+    tolerance: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.bound) and self.bound > 0.0):
+            raise ValueError(f'max residual vibration must be finite and > 0 m, got '
+                             f'{self.bound!r}')
+        check_tolerance(self.tolerance)
+
+
+def candidates(spec: VibrationSpec) -> list[Shaper]:
+    """The rigid motion, the standard shapers and ZV chains spread over the band."""
+    found = [IDENTITY, *standard_shapers(spec.mode).values()]
+    half_width = max(spec.tolerance, 0.02)
+    for count in CHAIN_LENGTHS:
+        nodes = [math.cos((2 * k + 1) * math.pi / (2 * count)) for k in range(count)]
+        for width in CHAIN_WIDTHS:
+            for centre in CHAIN_CENTRES:
+                factors = [1.0 + half_width * (centre + width * x) for x in nodes]
+                if min(factors) > 0.05:
+                    found.append(zv_chain(spec.mode, factors))
+    return found
+
+
+def _motion(theta0: float, theta3: float, base_duration: float, shaper: Shaper) -> Motion:
+    base = optimal_profile(theta0, theta3, base_duration)
+    return base if shaper is IDENTITY else ShapedMotion(base, shaper)
+
+
+def _sampled_ratio(motion: Motion, limits: Limits, motor: MotorParameters) -> float:
+    """Worst peak / limit from samples (search only; never below-true by much)."""
+    if not limits:
+        return 0.0
+    if isinstance(motion, Profile):
+        return limits.worst(motion.peaks(motor))[1]
+    base, shaper = motion.base, motion.shaper
+    t = np.linspace(0.0, motion.duration, PEAK_SAMPLES)
+    shifted = t[:, None] - np.asarray(shaper.times)[None, :]
+    weights = np.asarray(shaper.amplitudes)
+    vel, acc, jerk = (base.evaluate(shifted, k) @ weights for k in (1, 2, 3))
+    peaks = Peaks(*(float(np.abs(x).max()) for x in
+                    (vel, acc, jerk, motor.voltage(vel, acc), motor.torque(vel, acc))))
+    return limits.worst(peaks)[1]
+
+
+def _band(motion: Motion, spec: VibrationSpec, refine_steps: int = SEARCH_REFINE) -> float:
+    """Worst A over the band of the motion as planned (base x shaper)."""
+    if isinstance(motion, Profile):
+        spectrum, mode = base_spectrum(motion), spec.mode
+        residual = lambda f: spectrum.amplitude(f, mode.damping, mode.lever)  # noqa: E731
+    else:
+        residual = motion.amplitude(spec.mode)
+    return worst_over_band(residual, spec.mode, spec.tolerance, motion_duration(motion),
+                           refine_steps=refine_steps)[0]
+
+
+def motion_duration(motion: Motion) -> float:
+    return motion.t3 if isinstance(motion, Profile) else motion.duration
+
+
+def _shortest_base(theta0: float, theta3: float, shaper: Shaper, limits: Limits,
+                   motor: MotorParameters, guess: float) -> float:
+    """Least Tb (ns grid) at which the shaped motion meets the limits, from samples.
+
+    The binding peaks scale nearly as 1/Tb^2, so Tb sqrt(ratio) converges in a few steps.
+    """
+    ratio = lambda tb: _sampled_ratio(_motion(theta0, theta3, tb, shaper), limits, motor)  # noqa
+    tb = guess
+    for _ in range(NEWTON_STEPS):
+        tb *= math.sqrt(ratio(tb))
+    while ratio(tb) > 1.0:
+        tb *= 1.0 + 1e-5
+    return on_time_grid(tb)
+
+
+def _rigid_guess(theta0: float, theta3: float, limits: Limits, motor: MotorParameters) -> float:
+    """Duration at which the rigid optimum meets the limits: the peaks scale as 1/T..1/T^3."""
+    ratio = limits.worst(optimal_profile(theta0, theta3, 1.0).peaks(motor))[1]
+    return max(ratio, math.sqrt(ratio), ratio ** (1.0 / 3.0), 1e-3)
+
+
+def settle(motion: Motion, spec: VibrationSpec, motor: MotorParameters) -> VibrationPlan:
+    """Points, exact peaks and the residuals of the rebuilt points."""
+    points = profile_points(motion) if isinstance(motion, Profile) else motion.points()
+    spectrum = points_spectrum(points)
+    return VibrationPlan(motion, points, points.peaks(motor), spectrum.residual(spec.mode),
+                         spectrum.band_residual(spec.mode, spec.tolerance)[0])
+
+
+def _settle_within(motion: Motion, spec: VibrationSpec, limits: Limits,
+                   motor: MotorParameters) -> Optional[VibrationPlan]:
+    """settle(), lengthening the base by the exact peaks' excess (sampling missed it)."""
+    for _ in range(4):
+        plan = settle(motion, spec, motor)
+        excess = limits.worst(plan.peaks)[1]
+        if excess <= 1.0:
+            return plan if plan.band_residual <= spec.bound else None
+        base = motion if isinstance(motion, Profile) else motion.base
+        shaper = IDENTITY if isinstance(motion, Profile) else motion.shaper
+        motion = _motion(base.theta0, base.theta3,
+                         on_time_grid(base.t3 * math.sqrt(excess) * (1.0 + 1e-9)) +
+                         TIME_RESOLUTION, shaper)
+    return None
+
+
+def minimum_time(theta0: float, theta3: float, spec: VibrationSpec, limits: Limits,
+                 motor: MotorParameters) -> Optional[VibrationPlan]:
+    """The shortest candidate within the limits and the bound, or None.
+
+    Candidates go in order of their shortest limit-meeting duration; one whose base must
+    grow for the band stops once it can no longer beat the best so far.
+    """
+    guess = _rigid_guess(theta0, theta3, limits, motor) if limits else \
+        0.5 / spec.mode.frequency
+    step = BAND_STEP * 2.0 * math.pi / spec.mode.damped_frequency
+    starts = []
+    for shaper in candidates(spec):
+        base = _shortest_base(theta0, theta3, shaper, limits, motor, guess) if limits \
+            else on_time_grid(guess)
+        starts.append((base + shaper.length, base, shaper))
+    best: Optional[VibrationPlan] = None
+    # first each candidate at its shortest base, then longer bases for those still shorter
+    for first, last in ((0, 1), (1, BAND_STEPS)):
+        for total, base, shaper in sorted(starts, key=lambda item: item[0]):
+            for k in range(first, last):
+                if best is not None and total + k * step >= best.duration:
+                    break
+                motion = _motion(theta0, theta3, on_time_grid(base + k * step), shaper)
+                if _band(motion, spec) <= DESIGN_MARGIN * spec.bound:
+                    plan = _settle_within(motion, spec, limits, motor)
+                    if plan is not None and (best is None or plan.duration < best.duration):
+                        best = plan
+                    break
+    return best
+
+
+def fixed_time(theta0: float, theta3: float, duration: float, spec: VibrationSpec,
+               limits: Limits, motor: MotorParameters) -> Optional[VibrationPlan]:
+    """The candidate of least peak acceleration that lasts duration and meets the limits
+    and the bound, or None. Candidates go in order of peak acceleration; the first that
+    passes wins."""
+    found = []
+    for shaper in candidates(spec):
+        tb = on_time_grid(duration - shaper.length)
+        if tb >= 10 * TIME_RESOLUTION:
+            motion = _motion(theta0, theta3, tb, shaper)
+            found.append((_peak_acceleration(motion), motion))
+    for _, motion in sorted(found, key=lambda item: item[0]):
+        if _band(motion, spec) > DESIGN_MARGIN * spec.bound or \
+                _sampled_ratio(motion, limits, motor) > 1.0:
+            continue
+        plan = settle(motion, spec, motor)
+        if _acceptable(plan, spec, limits):
+            return plan
+    return None
+
+
+def _acceptable(plan: VibrationPlan, spec: VibrationSpec, limits: Limits) -> bool:
+    return plan.band_residual <= spec.bound and limits.worst(plan.peaks)[1] <= 1.0
+
+
+def _peak_acceleration(motion: Motion) -> float:
+    if isinstance(motion, Profile):
+        return motion.peaks().acceleration
+    return _sampled_ratio(motion, Limits(acceleration=1.0), MotorParameters())
+
+
+def band_of(points: PointTrajectory, spec: VibrationSpec) -> tuple[float, float]:
+    """A at the nominal mode and the worst A over the band of any timed points."""
+    spectrum = points_spectrum(points)
+    return spectrum.residual(spec.mode), spectrum.band_residual(spec.mode, spec.tolerance)[0]
