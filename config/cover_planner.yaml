@@ -15,6 +15,11 @@ planner:
     max_torque: 0.0
     min_time: false                     # true: shortest move within Table I torque and 24 V
     sample_period: 0.0                  # 0 = points at the phase boundaries only
+    mode_frequency: 0.0                 # Hz; 0 = rigid. Example mode (not the paper's): 30.0
+    mode_damping: 0.02
+    mode_lever: 0.3                     # m
+    max_residual_vibration: 5.0e-6      # m, over the band below
+    frequency_tolerance: 0.1            # band (1 -+ 0.1) mode_frequency
     goal_tolerance: 0.001
     rest_velocity: 0.05
 

@@ -16,10 +16,21 @@ import numpy as np
 from cover_planner.limits import Limits
 from cover_planner.plan import PAPER_B, PAPER_DURATION, Method, PlanRequest, PlanResult, plan
 from cover_planner.profile import paper_profile
+from cover_planner.vibration import DEFAULT_DAMPING, DEFAULT_FREQUENCY_TOLERANCE, DEFAULT_LEVER, \
+    DEFAULT_MAX_RESIDUAL, Mode, deflection, peak_deflection
 
 LIMIT_OPTIONS = (('velocity', 'rad/s'), ('acceleration', 'rad/s^2'), ('jerk', 'rad/s^3'),
                  ('voltage', 'V'), ('torque', 'N m'))
-CSV_SAMPLES = 1001
+#: --csv samples the reconstruction at most this far apart (interface.md)
+CSV_SPACING = 2e-4
+MODE_OPTIONS = (('mode-frequency', 'HZ', None, "the cover's first mode (Hz); without it the "
+                 'plan is rigid'),
+                ('mode-damping', 'Z', DEFAULT_DAMPING, 'damping ratio zeta of the mode'),
+                ('mode-lever', 'M', DEFAULT_LEVER, 'effective lever L of the mode (m)'),
+                ('max-residual', 'M', DEFAULT_MAX_RESIDUAL, 'bound on the residual vibration '
+                 'A (m)'),
+                ('frequency-tolerance', 'F', DEFAULT_FREQUENCY_TOLERANCE,
+                 'relative half-width of the band the bound must hold over'))
 
 
 class _Parser(argparse.ArgumentParser):
@@ -57,6 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--min-time', action='store_true',
                         help='shortest duration within the limits (Table I torque, 24 V '
                              'unless given)')
+    for flag, metavar, default, text in MODE_OPTIONS:
+        parser.add_argument(f'--{flag}', type=_number, default=default, metavar=metavar,
+                            help=text + ('' if default is None else f' (default {default:g})'))
     parser.add_argument('--json', action='store_true', help='one JSON object, SI units')
     parser.add_argument('--csv', metavar='FILE', help='time series, SI units')
     parser.add_argument('--plot', metavar='FILE.png', help="figures like the paper's Fig. 3-6")
@@ -80,22 +94,32 @@ def request_from(args: argparse.Namespace) -> PlanRequest:
     return PlanRequest(start=start, target=start + math.radians(args.angle_deg),
                        duration=duration, method=method,
                        b=PAPER_B if args.b is None else args.b, limits=limits,
-                       min_time=args.min_time)
+                       min_time=args.min_time, mode=mode_from(args),
+                       max_residual_vibration=args.max_residual,
+                       frequency_tolerance=args.frequency_tolerance)
+
+
+def mode_from(args: argparse.Namespace) -> Optional[Mode]:
+    """The mode of --mode-frequency/--mode-damping/--mode-lever, None without a frequency."""
+    if args.mode_frequency is None:
+        return None
+    return Mode(args.mode_frequency, args.mode_damping, args.mode_lever)
 
 
 def as_json(result: PlanResult) -> dict:
     """The keys of shared/interface.md, SI units."""
     profile, peaks, request = result.profile, result.peaks, result.request
+    phases = lambda name: None if profile is None else getattr(profile, name)  # noqa: E731
     return {
         'method': request.method.value,
         'start_rad': request.start,
         'angle_rad': request.angle,
-        'duration_s': profile.t3,
-        't1_s': profile.t1,
-        'theta1_rad': profile.theta1,
-        't2_s': profile.t2,
-        'theta2_rad': profile.theta2,
-        'cruise_velocity_rad_s': profile.cruise_velocity,
+        'duration_s': result.duration,
+        't1_s': phases('t1'),
+        'theta1_rad': phases('theta1'),
+        't2_s': phases('t2'),
+        'theta2_rad': phases('theta2'),
+        'cruise_velocity_rad_s': phases('cruise_velocity'),
         'peak_velocity_rad_s': peaks.velocity,
         'peak_acceleration_rad_s2': peaks.acceleration,
         'peak_jerk_rad_s3': peaks.jerk,
@@ -105,20 +129,45 @@ def as_json(result: PlanResult) -> dict:
         'compute_time_s': result.compute_time,
         'evaluations': result.evaluations,
         'min_time': request.min_time,
+        **vibration_json(result),
     }
+
+
+def vibration_json(result: PlanResult) -> dict:
+    """interface.md's residual keys (null when rigid) and, when shaped, the shaping."""
+    found, shaper = result.vibration, result.vibration and result.vibration.shaper
+    data = {'residual_vibration_m': result.residual_vibration,
+            'residual_vibration_band_m': result.residual_vibration_band,
+            'shaper': None if shaper is None else shaper.name,
+            'shaper_times_s': None if shaper is None else list(shaper.times),
+            'shaper_amplitudes': None if shaper is None else list(shaper.amplitudes),
+            'base_duration_s': None if shaper is None else found.motion.base.t3,
+            'points': len(result.points().times)}
+    if found is not None:
+        data['peak_deflection_m'] = peak_deflection_of(result)
+    return data
+
+
+def peak_deflection_of(result: PlanResult) -> float:
+    """Largest |q| during the motion, from the points the controller rebuilds."""
+    points = result.points()
+    return peak_deflection(list(points.times), points.coefficients(2).tolist(),
+                           result.request.mode)[0]
 
 
 def as_table(result: PlanResult) -> str:
     """The numbers people read, in degrees."""
-    p, k = result.profile, result.peaks
+    p, k, request = result.profile, result.peaks, result.request
     deg = math.degrees
-    rows = [
-        ('method', result.request.method.value),
-        ('move', f'{deg(p.theta0):.3f} -> {deg(p.theta3):.3f} deg'),
-        ('t1', f'{p.t1:.6f} s'), ('theta1', f'{deg(p.theta1):.4f} deg'),
-        ('t2', f'{p.t2:.6f} s'), ('theta2', f'{deg(p.theta2):.4f} deg'),
-        ('t3', f'{p.t3:.6f} s'),
-        ('cruise velocity', f'{deg(p.cruise_velocity):,.2f} deg/s'),
+    rows = [('method', request.method.value),
+            ('move', f'{deg(request.start):.3f} -> {deg(request.target):.3f} deg')]
+    if p is not None:
+        rows += [('t1', f'{p.t1:.6f} s'), ('theta1', f'{deg(p.theta1):.4f} deg'),
+                 ('t2', f'{p.t2:.6f} s'), ('theta2', f'{deg(p.theta2):.4f} deg'),
+                 ('cruise velocity', f'{deg(p.cruise_velocity):,.2f} deg/s')]
+    rows += [('t3', f'{result.duration:.6f} s'), *vibration_rows(result),
+    ]
+    rows += [
         ('peak velocity', f'{deg(k.velocity):,.2f} deg/s'),
         ('peak acceleration', f'{deg(k.acceleration):,.1f} deg/s^2'),
         ('peak jerk', f'{deg(k.jerk):,.0f} deg/s^3'),
@@ -132,24 +181,51 @@ def as_table(result: PlanResult) -> str:
     return '\n'.join(f'{name:<{width}}  {value}' for name, value in rows)
 
 
+def vibration_rows(result: PlanResult) -> list[tuple[str, str]]:
+    """Shaper and residual vibration rows, when a mode is declared."""
+    found = result.vibration
+    if found is None:
+        return []
+    shaper = found.shaper
+    rows = [('shaper', '-' if shaper is None else
+             f'{shaper.name} ({len(shaper.times)} impulses over {shaper.length * 1e3:.2f} ms, '
+             f'base {found.motion.base.t3:.6f} s)'),
+            ('residual vibration', f'{found.residual * 1e6:.3f} um at '
+                                   f'{result.request.mode.frequency:g} Hz'),
+            ('  worst over band', f'{found.band_residual * 1e6:.3f} um (bound '
+                                  f'{result.request.max_residual_vibration * 1e6:g} um)'),
+            ('peak deflection', f'{peak_deflection_of(result) * 1e6:,.1f} um during the motion')]
+    return rows
+
+
 def write_csv(path: str, result: PlanResult) -> None:
-    profile, motor = result.profile, result.request.motor
-    t = np.linspace(0.0, profile.t3, CSV_SAMPLES)
-    motion = profile.sample(t)
-    columns = np.column_stack([t, *motion, motor.voltage(motion.velocity, motion.acceleration),
-                               motor.torque(motion.velocity, motion.acceleration)])
+    """The trajectory as the controller rebuilds it from the points, at most CSV_SPACING
+    apart; with a mode, the tip deflection q too."""
+    points, motor = result.points(), result.request.motor
+    t = np.linspace(0.0, points.duration, math.ceil(points.duration / CSV_SPACING) + 1)
+    position, velocity, acceleration = points.sample(t)
+    jerk = points.evaluate(t, 3)
+    columns = [t, position, velocity, acceleration, jerk, motor.voltage(velocity, acceleration),
+               motor.torque(velocity, acceleration)]
     header = 't_s,position_rad,velocity_rad_s,acceleration_rad_s2,jerk_rad_s3,voltage_v,torque_nm'
-    np.savetxt(path, columns, delimiter=',', header=header, comments='', fmt='%.17g')
+    if result.request.mode is not None:
+        breakpoints, pieces = list(points.times), points.coefficients(2).tolist()
+        columns.append([deflection(breakpoints, pieces, result.request.mode, float(x))
+                        for x in t])
+        header += ',deflection_m'
+    np.savetxt(path, np.column_stack(columns), delimiter=',', header=header, comments='',
+               fmt='%.17g')
 
 
 def write_plot(path: str, result: PlanResult) -> None:
     from cover_planner.figures import plot_profiles
 
-    request, profile = result.request, result.profile
-    profiles = {f'{request.method.value} (t3 = {profile.t3:.4f} s)': profile}
+    request, duration = result.request, result.duration
+    label = f'{request.method.value} (t3 = {duration:.4f} s)'
+    profiles = {label: result.points()}
     for b in (0.21, 0.302):
-        profiles[f'paper, b = {b}'] = paper_profile(request.start, request.target, profile.t3, b)
-    plot_profiles(path, profiles)
+        profiles[f'paper, b = {b}'] = paper_profile(request.start, request.target, duration, b)
+    plot_profiles(path, profiles, request.mode)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -6,7 +6,7 @@ as the paper's are.
 from __future__ import annotations
 
 import math
-from typing import Mapping
+from typing import Mapping, Optional, Union
 
 import matplotlib
 
@@ -15,23 +15,44 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from cover_planner.profile import Profile  # noqa: E402
+from cover_planner.trajectory import PointTrajectory  # noqa: E402
+from cover_planner.vibration import Mode, deflection  # noqa: E402
 
 
-def plot_profiles(path: str, profiles: Mapping[str, Profile], samples: int = 801) -> None:
-    """Position, velocity (Fig. 3, 5) and acceleration (Fig. 4, 6) of labelled profiles."""
-    figure, axes = plt.subplots(3, 1, figsize=(7.0, 8.0), sharex=True)
-    for index, (label, profile) in enumerate(profiles.items()):
-        t = np.linspace(0.0, profile.t3, samples)
-        motion = profile.sample(t)
+def _sampled(motion: Union[Profile, PointTrajectory], t: np.ndarray) -> tuple:
+    """Position, velocity and acceleration; breakpoints and acceleration pieces."""
+    if isinstance(motion, Profile):
+        samples = motion.sample(t)
+        return (samples[:3], list(motion.boundaries), motion.coefficients(2).tolist())
+    return motion.sample(t), list(motion.times), motion.coefficients(2).tolist()
+
+
+def plot_profiles(path: str, profiles: Mapping[str, Union[Profile, PointTrajectory]],
+                  mode: Optional[Mode] = None, samples: int = 801) -> None:
+    """Position, velocity (Fig. 3, 5) and acceleration (Fig. 4, 6) of labelled motions;
+    with a mode, a fourth panel of the tip deflection q (a Fig. 10), 0.3 s past the end."""
+    rows = 3 if mode is None else 4
+    figure, axes = plt.subplots(rows, 1, figsize=(7.0, 2.7 * rows), sharex=True)
+    for index, (label, motion) in enumerate(profiles.items()):
+        end = motion.t3 if isinstance(motion, Profile) else motion.duration
+        t = np.linspace(0.0, end, samples)
+        values, breakpoints, pieces = _sampled(motion, t)
         style = '-' if index == 0 else '--'
-        for axis, values in zip(axes, motion[:3]):
-            axis.plot(t, np.degrees(values), style, label=label)
-        peak = math.degrees(profile.peaks().acceleration)
-        axes[2].annotate(f'{peak:,.0f}', (t[np.argmax(motion.acceleration)], peak),
+        for axis, series in zip(axes, values):
+            axis.plot(t, np.degrees(series), style, label=label)
+        peak = float(np.max(values[2]))
+        axes[2].annotate(f'{math.degrees(peak):,.0f}', (t[np.argmax(values[2])],
+                                                        math.degrees(peak)),
                          textcoords='offset points', xytext=(4, 4), fontsize=8)
-    for axis, name in zip(axes, ('position / deg', 'velocity / (deg/s)',
-                                 'acceleration / (deg/s$^2$)')):
-        axis.set_ylabel(name)
+        if mode is not None:
+            after = np.linspace(0.0, end + 0.3, samples)
+            q = [deflection(breakpoints, pieces, mode, float(x)) for x in after]
+            axes[3].plot(after, np.asarray(q) * 1e6, style, label=label)
+    names = ['position / deg', 'velocity / (deg/s)', 'acceleration / (deg/s$^2$)']
+    if mode is not None:
+        names.append(f'tip deflection / um ({mode.frequency:g} Hz, zeta {mode.damping:g})')
+    for axis, name in zip(axes, names):
+        axis.set_ylabel(name, fontsize=8 if mode is not None else None)
         axis.grid(True, alpha=0.3)
     axes[0].legend(fontsize=8)
     axes[-1].set_xlabel('t / s')

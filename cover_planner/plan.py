@@ -17,6 +17,9 @@ from cover_planner.optimal import best_within_limits, minimum_time, optimal_prof
 from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, on_time_grid, paper_profile
 from cover_planner.search import subsection_search
 from cover_planner.motor import MotorParameters
+from cover_planner.trajectory import PointTrajectory, profile_points
+from cover_planner.vibration import DEFAULT_FREQUENCY_TOLERANCE, DEFAULT_MAX_RESIDUAL, Mode
+from cover_planner import vibration_plan
 
 PAPER_B = 0.302
 PAPER_DURATION = 0.2
@@ -65,8 +68,13 @@ class PlanRequest:
     limits: Limits = field(default_factory=Limits)
     min_time: bool = False
     motor: MotorParameters = field(default_factory=MotorParameters)
+    mode: Optional[Mode] = None  # the cover's mode to plan for; None = rigid
+    max_residual_vibration: float = DEFAULT_MAX_RESIDUAL
+    frequency_tolerance: float = DEFAULT_FREQUENCY_TOLERANCE
 
     def __post_init__(self) -> None:
+        if self.mode is not None:
+            self.vibration_spec()
         _finite('start angle', self.start)
         _finite('target angle', self.target)
         if self.target == self.start:
@@ -82,6 +90,13 @@ class PlanRequest:
             raise ValueError(f'b must be in (0, 0.5], got {self.b!r}')
         if self.min_time and self.method is Method.SEARCH:
             raise ValueError('min-time mode works with methods optimal and paper_b, not search')
+
+    def vibration_spec(self) -> Optional[vibration_plan.VibrationSpec]:
+        """The mode, bound and band planned for (None when rigid); ValueError if bad."""
+        if self.mode is None:
+            return None
+        return vibration_plan.VibrationSpec(self.mode, self.max_residual_vibration,
+                                            self.frequency_tolerance)
 
     @property
     def angle(self) -> float:
@@ -109,16 +124,32 @@ class PlanResult:
     compute_time: float = 0.0
     message: str = ''
     shortest_duration: Optional[float] = None
+    vibration: Optional[vibration_plan.VibrationPlan] = None  # with a mode: points, A
+    residual_vibration: Optional[float] = None  # A at the nominal mode (m)
+    residual_vibration_band: Optional[float] = None  # worst A over the band (m)
 
     @property
     def ok(self) -> bool:
         return self.status is PlanStatus.OK
+
+    @property
+    def duration(self) -> float:
+        """t3 of the planned motion (s)."""
+        return self.points().duration
+
+    def points(self, sample_period: float = 0.0) -> PointTrajectory:
+        """The timed points to publish; a shaped motion has one at every breakpoint."""
+        if self.vibration is not None and self.vibration.shaper is not None:
+            return vibration_plan.with_samples(self.vibration.points, sample_period)
+        return profile_points(self.profile, sample_period)
 
 
 def plan(request: PlanRequest) -> PlanResult:
     """Plan the move; the result's status says whether the limits could be met."""
     started = time.perf_counter()
     limits = request.effective_limits()
+    if request.mode is not None:
+        return _with_mode(request, limits, started)
     if request.min_time:
         profile, evaluations = _min_time(request, limits), 0
     else:
@@ -167,8 +198,62 @@ def _infeasible(request: PlanRequest, limits: Limits, peaks: Optional[Peaks],
                       message=message, shortest_duration=fastest.t3)
 
 
+def _with_mode(request: PlanRequest, limits: Limits, started: float) -> PlanResult:
+    """Plans that meet the vibration bound over the band: vibration_plan for the optimum,
+    a check of the rigid plan for the paper's methods; refused otherwise."""
+    spec = request.vibration_spec()
+    if request.method is Method.OPTIMAL:
+        found = vibration_plan.minimum_time(request.start, request.target, spec, limits,
+                                            request.motor) if request.min_time else \
+            vibration_plan.fixed_time(request.start, request.target, request.duration, spec,
+                                      limits, request.motor)
+    else:
+        rigid = plan(PlanRequest(request.start, request.target, request.duration,
+                                 request.method, request.b, request.limits, request.min_time,
+                                 request.motor))
+        found = vibration_plan.settle(rigid.profile, spec, request.motor) if rigid.ok else None
+        found = found if found is not None and found.band_residual <= spec.bound else None
+    elapsed = time.perf_counter() - started
+    if found is None:
+        return _vibration_refusal(request, limits, spec, elapsed)
+    binding = vibration_plan.binding_limit(found, limits) if request.min_time else None
+    profile = found.motion if found.shaper is None else None
+    text = vibration_plan.summary(found, binding)
+    return PlanResult(PlanStatus.OK, request, profile, found.peaks, binding, 0, elapsed, text,
+                      vibration=found, residual_vibration=found.residual,
+                      residual_vibration_band=found.band_residual)
+
+
+def _vibration_refusal(request: PlanRequest, limits: Limits,
+                       spec: vibration_plan.VibrationSpec, elapsed: float) -> PlanResult:
+    """Name the bound and the shortest duration that meets it (within the limits, Table I's
+    when none are set)."""
+    within = limits if limits else Limits.table_one()
+    fastest = vibration_plan.minimum_time(request.start, request.target, spec, within,
+                                          request.motor)
+    low, high = spec.band()
+    what = (f'the residual vibration bound {spec.bound:g} m over {low:g}-{high:g} Hz '
+            f'(zeta {spec.mode.damping:g})')
+    when = 'in min-time mode' if request.min_time else f'in {request.duration:g} s'
+    if request.method is not Method.OPTIMAL:
+        when += f' with method {request.method.value}'
+    shortest = (f'the shortest duration that meets it is {fastest.duration:.6f} s '
+                f'(method optimal, within '
+                f'{describe(within)})' if fastest is not None else
+                'no duration found that meets it')
+    return PlanResult(PlanStatus.INFEASIBLE, request, binding_limit='vibration',
+                      compute_time=elapsed,
+                      message=f'infeasible: {what} cannot be met {when}; {shortest}',
+                      shortest_duration=None if fastest is None else fastest.duration)
+
+
 UNITS = {'velocity': 'rad/s', 'acceleration': 'rad/s^2', 'jerk': 'rad/s^3',
          'voltage': 'V', 'torque': 'N m'}
+
+
+def describe(limits: Limits) -> str:
+    """'voltage 24 V, torque 1.27 N m'."""
+    return ', '.join(f'{name} {bound:g} {UNITS[name]}' for name, bound in limits.items())
 
 
 def summary(profile: Profile, peaks: Peaks, binding: Optional[str] = None) -> str:

@@ -17,7 +17,9 @@ from cover_planner.limits import Limits
 from cover_planner.node_main import run
 from cover_planner.node_params import Param, Settings
 from cover_planner.plan import Method, PlanRequest, plan
-from cover_planner.trajectory import profile_points
+from cover_planner.vibration import DEFAULT_DAMPING, DEFAULT_FREQUENCY_TOLERANCE, DEFAULT_LEVER, \
+    DEFAULT_MAX_RESIDUAL, Mode
+from cover_planner.vibration_plan import VibrationSpec
 
 PENDING_GRACE = 1.0  # s past a published motion's end without word from the controller
 LIMIT_NAMES = ('velocity', 'acceleration', 'jerk', 'voltage', 'torque')
@@ -37,6 +39,15 @@ PARAMS = [
                              '24 V unless given)'),
     Param('sample_period', 0.0, 'extra points every this many s; 0 = phase boundaries only',
           0.0, 1.0),
+    Param('mode_frequency', 0.0, "the cover's first mode to plan for (Hz); 0 = rigid",
+          0.0, None),
+    Param('mode_damping', DEFAULT_DAMPING, 'damping ratio zeta of the mode', 0.0, 1.0),
+    Param('mode_lever', DEFAULT_LEVER, 'effective lever L of the mode (m)', 0.0, None,
+          low_open=True),
+    Param('max_residual_vibration', DEFAULT_MAX_RESIDUAL, 'bound on the residual vibration '
+          'A over the band (m)', 0.0, None, low_open=True),
+    Param('frequency_tolerance', DEFAULT_FREQUENCY_TOLERANCE, 'relative half-width of the '
+          'band (1 -+ f) mode_frequency the bound holds over', 0.0, 1.0),
     Param('goal_tolerance', 1e-3, 'refuse a request already this close to its target (rad)',
           0.0, 1.0),
     Param('rest_velocity', 0.05, 'refuse a request while the joint moves faster (rad/s)',
@@ -74,6 +85,7 @@ class Planner(Node):
                              f'{values["open_position"]!r} rad')
         if values['min_time'] and values['method'] == Method.SEARCH.value:
             raise ValueError('min_time works with methods optimal and paper_b, not search')
+        _vibration(values)
 
     def _on_joint_state(self, message: JointState) -> None:
         name = self.settings['joint_name']
@@ -117,21 +129,34 @@ class Planner(Node):
                            f'{self._position:.6g} rad)')
         request = PlanRequest(start=self._position, target=target, duration=values['duration'],
                               method=Method(values['method']), b=values['b'],
-                              limits=_limits(values), min_time=values['min_time'])
+                              limits=_limits(values), min_time=values['min_time'],
+                              **_vibration(values))
         result = plan(request)
         if not result.ok:
             return False, result.message
-        points = profile_points(result.profile, values['sample_period'])
+        points = result.points(values['sample_period'])
         self._publisher.publish(messages.to_message(points, values['joint_name']))
         # busy until the controller reports on it, or the motion would have ended
         self._pending_until = self.get_clock().now() + Duration(
-            seconds=result.profile.t3 + PENDING_GRACE)
+            seconds=points.duration + PENDING_GRACE)
         return True, result.message
 
 
 def _limits(values: dict[str, Any]) -> Limits:
     return Limits(**{name: values[f'max_{name}'] for name in LIMIT_NAMES
                      if values[f'max_{name}'] > 0.0})
+
+
+def _vibration(values: dict[str, Any]) -> dict[str, Any]:
+    """PlanRequest's mode fields ({} when rigid); a damping, lever, bound or band that is
+    not allowed raises ValueError even while rigid, so switching the mode on cannot fail."""
+    frequency = values['mode_frequency']
+    request = dict(mode=Mode(frequency or 1.0, values['mode_damping'], values['mode_lever']),
+                   max_residual_vibration=values['max_residual_vibration'],
+                   frequency_tolerance=values['frequency_tolerance'])
+    VibrationSpec(request['mode'], request['max_residual_vibration'],
+                  request['frequency_tolerance'])
+    return request if frequency > 0.0 else {}
 
 
 def main(args=None) -> None:

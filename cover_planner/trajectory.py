@@ -41,7 +41,7 @@ class PointTrajectory:
         coeffs = quintic_hermite(self.positions[:-1], self.velocities[:-1],
                                  self.accelerations[:-1], self.positions[1:],
                                  self.velocities[1:], self.accelerations[1:], heights)
-        object.__setattr__(self, '_derivatives', polynomial_derivatives(coeffs, 3))
+        object.__setattr__(self, '_derivatives', polynomial_derivatives(coeffs, 4))
 
     @property
     def duration(self) -> float:
@@ -57,9 +57,7 @@ class PointTrajectory:
         interpolated trajectory, analytically (as Profile.peaks)."""
         if len(self.times) == 1:
             return Peaks(0.0, 0.0, 0.0, 0.0, 0.0)
-        vel, acc = self._derivatives[1], self._derivatives[2]
-        jerk = np.zeros_like(acc)
-        jerk[:, :-1] = acc[:, 1:] * np.arange(1, acc.shape[1])
+        vel, acc, jerk = self._derivatives[1:4]
         stacked = np.stack([vel, acc, jerk, motor.voltage(vel, acc), motor.torque(vel, acc)])
         return Peaks(*(float(x) for x in peak_abs(stacked, np.diff(self.times))))
 
@@ -69,20 +67,23 @@ class PointTrajectory:
             return 0.0
         return float(peak_abs(self._derivatives[2], np.diff(self.times)))
 
-    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Position, velocity and acceleration at times t; first point before the start,
+    def evaluate(self, t, order: int = 0) -> np.ndarray:
+        """d^order theta / dt^order (0..3) at times t; the first point before the start,
         the last point (at rest) after the end."""
         t = np.asarray(t, dtype=float)
         if len(self.times) == 1:
-            shape = np.shape(t)
-            return (np.full(shape, self.positions[0]), np.zeros(shape), np.zeros(shape))
+            return np.full(np.shape(t), self.positions[0] if order == 0 else 0.0)
         clipped = np.clip(t, self.times[0], self.times[-1])
         segment = np.clip(np.searchsorted(self.times, clipped, side='right') - 1,
                           0, len(self.times) - 2)
-        tau = clipped - self.times[segment]
-        values = [horner(self._derivatives[k][segment], tau) for k in range(3)]
-        outside = (t < self.times[0]) | (t > self.times[-1])
-        return values[0], np.where(outside, 0.0, values[1]), np.where(outside, 0.0, values[2])
+        value = horner(self._derivatives[order][segment], clipped - self.times[segment])
+        if order == 0:
+            return value
+        return np.where((t < self.times[0]) | (t > self.times[-1]), 0.0, value)
+
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity and acceleration at times t (see evaluate)."""
+        return self.evaluate(t, 0), self.evaluate(t, 1), self.evaluate(t, 2)
 
 
 def _problem(times, positions, velocities, accelerations) -> str:

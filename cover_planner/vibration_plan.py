@@ -49,6 +49,8 @@ BAND_STEPS = 32
 #: golden-section steps per local maximum while searching (settle() refines fully)
 SEARCH_REFINE = 8
 NEWTON_STEPS = 3
+#: a min-time plan's worst peak / limit at or above this means that limit binds
+BINDING_RATIO = 0.999
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,11 @@ class VibrationSpec:
             raise ValueError(f'max residual vibration must be finite and > 0 m, got '
                              f'{self.bound!r}')
         check_tolerance(self.tolerance)
+
+    def band(self) -> tuple[float, float]:
+        """The band's ends (Hz)."""
+        return (self.mode.frequency * (1.0 - self.tolerance),
+                self.mode.frequency * (1.0 + self.tolerance))
 
 
 def candidates(spec: VibrationSpec) -> list[Shaper]:
@@ -246,3 +253,38 @@ def band_of(points: PointTrajectory, spec: VibrationSpec) -> tuple[float, float]
     """A at the nominal mode and the worst A over the band of any timed points."""
     spectrum = points_spectrum(points)
     return spectrum.residual(spec.mode), spectrum.band_residual(spec.mode, spec.tolerance)[0]
+
+
+def binding_limit(plan: VibrationPlan, limits: Limits) -> Optional[str]:
+    """What decides a min-time plan's duration: 'vibration' when shaping or a longer base
+    was needed for the bound, else the limit that binds."""
+    name, ratio = limits.worst(plan.peaks)
+    return name if plan.shaper is None and ratio >= BINDING_RATIO else 'vibration'
+
+
+def with_samples(points: PointTrajectory, sample_period: float) -> PointTrajectory:
+    """The same trajectory with extra points every sample_period (0: unchanged); they lie
+    on the quintic Hermite, so the reconstruction does not change."""
+    if not (math.isfinite(sample_period) and sample_period >= 0.0):
+        raise ValueError(f'sample_period must be finite and >= 0, got {sample_period!r}')
+    if sample_period == 0.0:
+        return points
+    extra = np.arange(1, math.ceil(points.duration / sample_period)) * sample_period
+    gap = np.min(np.abs(extra[:, None] - points.times[None, :]), axis=1) if extra.size \
+        else extra
+    times = np.unique(np.concatenate([points.times, np.round(
+        extra[gap >= 0.5 * sample_period] / TIME_RESOLUTION) * TIME_RESOLUTION]))
+    position, velocity, acceleration = points.sample(times)
+    position[-1], velocity[-1], acceleration[-1] = points.positions[-1], 0.0, 0.0
+    return PointTrajectory(times, position, velocity, acceleration)
+
+
+def summary(plan: VibrationPlan, binding: Optional[str] = None) -> str:
+    """One line for people: move, duration, peak acceleration, shaper and residual."""
+    moved = math.degrees(plan.points.positions[-1] - plan.points.positions[0])
+    shaper = plan.shaper.name if plan.shaper is not None else 'no shaper'
+    text = (f'{moved:.2f} deg in {plan.duration:.4f} s, peak acceleration '
+            f'{math.degrees(plan.peaks.acceleration):.0f} deg/s^2, peak voltage '
+            f'{plan.peaks.voltage:.2f} V, {shaper}, residual vibration '
+            f'{plan.band_residual * 1e6:.2f} um over the band')
+    return text + (f', {binding} limit binds' if binding else '')
