@@ -106,7 +106,9 @@ def candidates(spec: VibrationSpec) -> list[Shaper]:
     return found
 
 
-def _motion(theta0: float, theta3: float, base_duration: float, shaper: Shaper) -> Motion:
+def shaped_optimum(theta0: float, theta3: float, base_duration: float, shaper: Shaper) -> Motion:
+    """The least-peak-acceleration profile lasting base_duration, shaped (a Profile when
+    the shaper is the identity)."""
     base = optimal_profile(theta0, theta3, base_duration)
     return base if shaper is IDENTITY else ShapedMotion(base, shaper)
 
@@ -142,13 +144,13 @@ def motion_duration(motion: Motion) -> float:
     return motion.t3 if isinstance(motion, Profile) else motion.duration
 
 
-def _shortest_base(theta0: float, theta3: float, shaper: Shaper, limits: Limits,
+def shortest_base(theta0: float, theta3: float, shaper: Shaper, limits: Limits,
                    motor: MotorParameters, guess: float) -> float:
     """Least Tb (ns grid) at which the shaped motion meets the limits, from samples.
 
     The binding peaks scale nearly as 1/Tb^2, so Tb sqrt(ratio) converges in a few steps.
     """
-    ratio = lambda tb: _sampled_ratio(_motion(theta0, theta3, tb, shaper), limits, motor)  # noqa
+    ratio = lambda tb: _sampled_ratio(shaped_optimum(theta0, theta3, tb, shaper), limits, motor)  # noqa
     tb = guess
     for _ in range(NEWTON_STEPS):
         tb *= math.sqrt(ratio(tb))
@@ -172,18 +174,45 @@ def settle(motion: Motion, spec: VibrationSpec, motor: MotorParameters) -> Vibra
 
 
 def _settle_within(motion: Motion, spec: VibrationSpec, limits: Limits,
-                   motor: MotorParameters) -> Optional[VibrationPlan]:
+                   motor: MotorParameters, require_bound: bool = True
+                   ) -> Optional[VibrationPlan]:
     """settle(), lengthening the base by the exact peaks' excess (sampling missed it)."""
     for _ in range(4):
         plan = settle(motion, spec, motor)
         excess = limits.worst(plan.peaks)[1]
         if excess <= 1.0:
-            return plan if plan.band_residual <= spec.bound else None
+            return plan if plan.band_residual <= spec.bound or not require_bound else None
         base = motion if isinstance(motion, Profile) else motion.base
         shaper = IDENTITY if isinstance(motion, Profile) else motion.shaper
-        motion = _motion(base.theta0, base.theta3,
+        motion = shaped_optimum(base.theta0, base.theta3,
                          on_time_grid(base.t3 * math.sqrt(excess) * (1.0 + 1e-9)) +
                          TIME_RESOLUTION, shaper)
+    return None
+
+
+def fastest_shaped(theta0: float, theta3: float, shaper: Shaper, spec: VibrationSpec,
+                   limits: Limits, motor: MotorParameters) -> Optional[VibrationPlan]:
+    """The shaper applied to the fastest base whose shaped motion meets the limits, whatever
+    its vibration (the fair comparison of item 5)."""
+    base = shortest_base(theta0, theta3, shaper, limits, motor,
+                         _rigid_guess(theta0, theta3, limits, motor))
+    return _settle_within(shaped_optimum(theta0, theta3, base, shaper), spec, limits, motor,
+                          require_bound=False)
+
+
+def shortest_with(theta0: float, theta3: float, shaper: Shaper, spec: VibrationSpec,
+                  limits: Limits, motor: MotorParameters) -> Optional[VibrationPlan]:
+    """The shaper on the shortest base that meets the limits and the bound (base grown in
+    BAND_STEP periods from the fastest limit-meeting one), or None within BAND_STEPS."""
+    base = shortest_base(theta0, theta3, shaper, limits, motor,
+                         _rigid_guess(theta0, theta3, limits, motor))
+    step = BAND_STEP * 2.0 * math.pi / spec.mode.damped_frequency
+    for k in range(BAND_STEPS):
+        motion = shaped_optimum(theta0, theta3, on_time_grid(base + k * step), shaper)
+        if _band(motion, spec) <= DESIGN_MARGIN * spec.bound:
+            found = _settle_within(motion, spec, limits, motor)
+            if found is not None:
+                return found
     return None
 
 
@@ -199,7 +228,7 @@ def minimum_time(theta0: float, theta3: float, spec: VibrationSpec, limits: Limi
     step = BAND_STEP * 2.0 * math.pi / spec.mode.damped_frequency
     starts = []
     for shaper in candidates(spec):
-        base = _shortest_base(theta0, theta3, shaper, limits, motor, guess) if limits \
+        base = shortest_base(theta0, theta3, shaper, limits, motor, guess) if limits \
             else on_time_grid(guess)
         starts.append((base + shaper.length, base, shaper))
     best: Optional[VibrationPlan] = None
@@ -209,7 +238,7 @@ def minimum_time(theta0: float, theta3: float, spec: VibrationSpec, limits: Limi
             for k in range(first, last):
                 if best is not None and total + k * step >= best.duration:
                     break
-                motion = _motion(theta0, theta3, on_time_grid(base + k * step), shaper)
+                motion = shaped_optimum(theta0, theta3, on_time_grid(base + k * step), shaper)
                 if _band(motion, spec) <= DESIGN_MARGIN * spec.bound:
                     plan = _settle_within(motion, spec, limits, motor)
                     if plan is not None and (best is None or plan.duration < best.duration):
@@ -227,7 +256,7 @@ def fixed_time(theta0: float, theta3: float, duration: float, spec: VibrationSpe
     for shaper in candidates(spec):
         tb = on_time_grid(duration - shaper.length)
         if tb >= 10 * TIME_RESOLUTION:
-            motion = _motion(theta0, theta3, tb, shaper)
+            motion = shaped_optimum(theta0, theta3, tb, shaper)
             found.append((_peak_acceleration(motion), motion))
     for _, motion in sorted(found, key=lambda item: item[0]):
         if _band(motion, spec) > DESIGN_MARGIN * spec.bound or \
