@@ -186,10 +186,13 @@ def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: f
     grid = [low + k * step for k in range(count)]
     values = [residual(f) for f in grid]
     best, where = max(zip(values, grid))
-    for k in range(1, count - 1):
-        if values[k] >= values[k - 1] and values[k] >= values[k + 1] and \
+    for k in range(count):
+        left, right = max(k - 1, 0), min(k + 1, count - 1)
+        # a sample at least as high as its neighbours brackets a maximum (an end sample
+        # may have it between itself and its one neighbour)
+        if values[k] >= values[left] and values[k] >= values[right] and \
                 values[k] >= 0.5 * best:
-            value, f = _golden_max(residual, grid[k - 1], grid[k + 1], refine_steps)
+            value, f = _golden_max(residual, grid[left], grid[right], refine_steps)
             if value > best:
                 best, where = value, f
     return best, where
