@@ -13,8 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cover_planner.profile import TIME_RESOLUTION, Profile, horner, peak_abs, polynomial_derivatives, \
-    quintic_hermite
+from cover_planner.motor import MotorParameters
+from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, horner, peak_abs, \
+    polynomial_derivatives, quintic_hermite
 
 #: joint_trajectory_controller rejects a last point that moves faster than this
 REST_EPSILON = float(np.finfo(float).eps)
@@ -41,7 +42,7 @@ class PointTrajectory:
         coeffs = quintic_hermite(self.positions[:-1], self.velocities[:-1],
                                  self.accelerations[:-1], self.positions[1:],
                                  self.velocities[1:], self.accelerations[1:], heights)
-        object.__setattr__(self, '_derivatives', polynomial_derivatives(coeffs, 3))
+        object.__setattr__(self, '_derivatives', polynomial_derivatives(coeffs, 4))
         # plain floats for state_at(), which the controller calls every period: a handful
         # of scalar operations is several times faster in Python than a numpy call
         object.__setattr__(self, '_scalar', (self.times.tolist(), coeffs.tolist()))
@@ -49,6 +50,20 @@ class PointTrajectory:
     @property
     def duration(self) -> float:
         return float(self.times[-1])
+
+    def coefficients(self, order: int = 0) -> np.ndarray:
+        """(segments, 6) ascending coefficients of each segment's d^order theta / dt^order,
+        in local time from the segment's first point (order 0..2)."""
+        return self._derivatives[order]
+
+    def peaks(self, motor: MotorParameters = MotorParameters()) -> Peaks:
+        """Peak |velocity|, |acceleration|, |jerk|, |voltage| and |torque| of the
+        interpolated trajectory, analytically (as Profile.peaks)."""
+        if len(self.times) == 1:
+            return Peaks(0.0, 0.0, 0.0, 0.0, 0.0)
+        vel, acc, jerk = self._derivatives[1:4]
+        stacked = np.stack([vel, acc, jerk, motor.voltage(vel, acc), motor.torque(vel, acc)])
+        return Peaks(*(float(x) for x in peak_abs(stacked, np.diff(self.times))))
 
     def peak_acceleration(self) -> float:
         """Largest |acceleration| of the interpolated trajectory, from the roots of jerk."""
@@ -69,20 +84,23 @@ class PointTrajectory:
         acceleration = 2.0 * c2 + tau * (6.0 * c3 + tau * (12.0 * c4 + tau * 20.0 * c5))
         return position, velocity, acceleration
 
-    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Position, velocity and acceleration at times t; first point before the start,
+    def evaluate(self, t, order: int = 0) -> np.ndarray:
+        """d^order theta / dt^order (0..3) at times t; the first point before the start,
         the last point (at rest) after the end."""
         t = np.asarray(t, dtype=float)
         if len(self.times) == 1:
-            shape = np.shape(t)
-            return (np.full(shape, self.positions[0]), np.zeros(shape), np.zeros(shape))
+            return np.full(np.shape(t), self.positions[0] if order == 0 else 0.0)
         clipped = np.clip(t, self.times[0], self.times[-1])
         segment = np.clip(np.searchsorted(self.times, clipped, side='right') - 1,
                           0, len(self.times) - 2)
-        tau = clipped - self.times[segment]
-        values = [horner(self._derivatives[k][segment], tau) for k in range(3)]
-        outside = (t < self.times[0]) | (t > self.times[-1])
-        return values[0], np.where(outside, 0.0, values[1]), np.where(outside, 0.0, values[2])
+        value = horner(self._derivatives[order][segment], clipped - self.times[segment])
+        if order == 0:
+            return value
+        return np.where((t < self.times[0]) | (t > self.times[-1]), 0.0, value)
+
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity and acceleration at times t (see evaluate)."""
+        return self.evaluate(t, 0), self.evaluate(t, 1), self.evaluate(t, 2)
 
 
 def _problem(times, positions, velocities, accelerations) -> str:
