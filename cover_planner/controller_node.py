@@ -12,7 +12,6 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any, Optional
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from rclpy.time import Time
@@ -26,6 +25,7 @@ from cover_planner.node_params import Param, Settings
 from cover_planner.pid import IncrementalPid, PidGains
 from cover_planner.trajectory import PointTrajectory
 from cover_planner.motor import MotorParameters
+from cover_planner.plant import motor_step
 
 DEFAULT_GAINS = PidGains()
 SENT_HISTORY = 64  # voltages remembered for the prediction: 64 periods cover the timeout
@@ -262,7 +262,7 @@ class Controller(Node):
         """
         if not self.settings['predict_feedback'] or now <= feedback.stamp:
             return feedback.position, feedback.velocity
-        state = np.array([feedback.position, feedback.velocity])
+        state = (feedback.position, feedback.velocity)
         since = feedback.stamp
         voltage = 0.0
         for sent, command in self._sent:
@@ -274,13 +274,13 @@ class Controller(Node):
             state = self._advance(state, voltage, (sent - since).nanoseconds * 1e-9)
             since, voltage = sent, command
         state = self._advance(state, voltage, (now - since).nanoseconds * 1e-9)
-        return float(state[0]), float(state[1])
+        return state
 
-    def _advance(self, state: np.ndarray, voltage: float, duration: float) -> np.ndarray:
+    def _advance(self, state: tuple[float, float], voltage: float,
+                 duration: float) -> tuple[float, float]:
         if duration <= 0.0:
             return state
-        a_d, b_d = self._model.discretise(duration)
-        return a_d @ state + b_d * voltage
+        return motor_step(self._model, *state, voltage, duration)
 
     def _count_lateness(self, elapsed: float) -> None:
         """Periods over 1.5x nominal while moving (realtime only: simulated time is exact)."""

@@ -12,6 +12,7 @@ TRAJECTORY_TOPIC = 'cover/joint_trajectory'
 STATUS_TOPIC = 'cover/motion_status'
 VOLTAGE_TOPIC = 'cover/voltage_command'
 JOINT_STATES_TOPIC = 'joint_states'
+TIP_DEFLECTION_TOPIC = 'cover/tip_deflection'
 OPEN_SERVICE = 'cover/open'
 CLOSE_SERVICE = 'cover/close'
 

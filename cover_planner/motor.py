@@ -1,15 +1,12 @@
 """The paper's servo motor, eq. 21-26: theta/u = K1 / (s (Tm s + 1)).
 
-Pure numpy; no ROS. The sim node and the planner's voltage and torque
-figures both use this one model.
+Pure Python; no ROS. The constants and the inverse model (voltage and torque of a
+motion) live here; cover_planner.plant steps the motor forward.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Optional
-
-import numpy as np
 
 
 @dataclass(frozen=True)
@@ -39,48 +36,3 @@ class MotorParameters:
     def torque(self, velocity, acceleration):
         """Electromagnetic torque of eq. 21 with no load torque (Mc = 0)."""
         return self.inertia * acceleration + self.damping * velocity
-
-    def discretise(self, period: float) -> tuple[np.ndarray, np.ndarray]:
-        """Exact zero-order-hold model x(k+1) = Ad x(k) + Bd u(k), x = [theta, omega]."""
-        if not (math.isfinite(period) and period > 0.0):
-            raise ValueError(f'sample period must be finite and > 0, got {period!r}')
-        tm = self.time_constant
-        decay = math.exp(-period / tm)
-        a_d = np.array([[1.0, tm * (1.0 - decay)], [0.0, decay]])
-        b_d = self.gain * np.array([period - tm * (1.0 - decay), 1.0 - decay])
-        return a_d, b_d
-
-
-class MotorModel:
-    """The discretised plant of eq. 23 stepped with a held voltage and load torque."""
-
-    def __init__(self, params: MotorParameters, period: float,
-                 position: float = 0.0, velocity: float = 0.0) -> None:
-        self.params = params
-        self.period = period
-        self._a, self._b = params.discretise(period)
-        self.state = np.array([position, velocity], dtype=float)
-        self.acceleration = 0.0
-
-    @property
-    def position(self) -> float:
-        return float(self.state[0])
-
-    @property
-    def velocity(self) -> float:
-        return float(self.state[1])
-
-    def step(self, voltage: float, load_torque: float = 0.0,
-             duration: Optional[float] = None) -> None:
-        """Advance one period (or duration s) with the voltage held; the load enters
-        eq. 23 as an equivalent voltage K2 Mc / K1."""
-        effective = voltage - self.params.load_gain * load_torque / self.params.gain
-        a_d, b_d = (self._a, self._b) if duration is None else self.params.discretise(duration)
-        self.state = a_d @ self.state + b_d * effective
-        # eq. 24 at the end of the step, with the voltage still held
-        self.acceleration = float(
-            (self.params.gain * effective - self.state[1]) / self.params.time_constant)
-
-    def torque(self) -> float:
-        """Effort reported with the state: J alpha + f omega (eq. 21)."""
-        return float(self.params.torque(self.state[1], self.acceleration))

@@ -17,7 +17,8 @@ from cover_planner import messages
 from cover_planner.controller_node import Controller
 from cover_planner.plan import PlanRequest, plan
 from cover_planner.trajectory import profile_points
-from cover_planner.motor import MotorModel, MotorParameters
+from cover_planner.motor import MotorParameters
+from cover_planner.plant import Plant
 
 DOMAIN = 79
 MOVE = math.radians(120.0)
@@ -29,7 +30,7 @@ class FaultyDrive(Node):
     def __init__(self, fault, fault_at, **kwargs):
         super().__init__('faulty_drive', **kwargs)
         self.fault, self.fault_at = fault, fault_at
-        self.model = MotorModel(MotorParameters(), 1e-3)
+        self.model = Plant(MotorParameters())
         self.voltage, self.commands, self.statuses, self.count = 0.0, [], [], 0
         self.started = None
         self.history = deque(maxlen=20)
@@ -55,7 +56,7 @@ class FaultyDrive(Node):
             (self.get_clock().now() - self.started).nanoseconds * 1e-9
 
     def tick(self):
-        self.model.step(self.voltage if math.isfinite(self.voltage) else 0.0)
+        self.model.step(self.voltage if math.isfinite(self.voltage) else 0.0, 1e-3)
         self.count += 1
         # every sample keeps its true measurement time: late and out-of-order deliveries
         # resend old samples, they do not lie about when they were taken

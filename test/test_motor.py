@@ -1,58 +1,138 @@
-"""The motor model of eq. 23-26 against scipy.signal as the oracle."""
+"""The plant (motor of eq. 23-26 plus the cover's mode) against scipy.signal as the oracle.
+
+The oracle is the augmented linear system x = [theta, omega, q, q'], u = voltage:
+    theta' = omega, omega' = (K1 u - omega) / Tm,
+    q'' = -2 zeta wn q' - wn^2 q - L omega'
+discretised by scipy's cont2discrete (matrix exponential) and run by dlsim.
+"""
 import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 from scipy import signal
 
-from cover_planner.motor import MotorModel, MotorParameters
+from cover_planner.motor import MotorParameters
+from cover_planner.plant import Plant, motor_step
+from cover_planner.vibration import Mode
+
+MODES = [None, Mode(30.0, 0.0, 0.3), Mode(30.0, 0.02, 0.3), Mode(80.0, 0.5, 1.0)]
 
 
-def test_zoh_discretisation_matches_cont2discrete():
-    params = MotorParameters()
-    a_c = np.array([[0.0, 1.0], [0.0, -1.0 / params.time_constant]])
-    b_c = np.array([[0.0], [params.gain / params.time_constant]])
-    a_d, b_d, *_ = signal.cont2discrete((a_c, b_c, np.eye(2), np.zeros((2, 1))), 1e-3, 'zoh')
-    mine_a, mine_b = params.discretise(1e-3)
-    assert np.allclose(mine_a, a_d, rtol=0, atol=1e-14)
-    assert np.allclose(mine_b, b_d.ravel(), rtol=0, atol=1e-14)
+def augmented(motor: MotorParameters, mode):
+    """Continuous (A, B) of [theta, omega, q, q'] (just [theta, omega] without a mode)."""
+    tm, k1 = motor.time_constant, motor.gain
+    if mode is None:
+        return np.array([[0.0, 1.0], [0.0, -1.0 / tm]]), np.array([[0.0], [k1 / tm]])
+    wn, zeta, lever = mode.natural_frequency, mode.damping, mode.lever
+    a = np.array([[0.0, 1.0, 0.0, 0.0],
+                  [0.0, -1.0 / tm, 0.0, 0.0],
+                  [0.0, 0.0, 0.0, 1.0],
+                  [0.0, lever / tm, -wn**2, -2.0 * zeta * wn]])
+    b = np.array([[0.0], [k1 / tm], [0.0], [-lever * k1 / tm]])
+    return a, b
 
 
-def test_stepping_matches_lsim_of_the_transfer_function():
-    params = MotorParameters()
-    period = 1e-3
+def oracle(motor, mode, x0, voltages, durations):
+    """The state after each held voltage, by cont2discrete per duration and dlsim."""
+    a, b = augmented(motor, mode)
+    size = a.shape[0]
+    states, x = [np.array(x0, dtype=float)], np.array(x0, dtype=float)
+    for u, duration in zip(voltages, durations):
+        system = signal.cont2discrete((a, b, np.eye(size), np.zeros((size, 1))), duration, 'zoh')
+        _, _, xs = signal.dlsim(system, np.array([[u], [u]]), x0=x)
+        x = xs[1]
+        states.append(x)
+    return np.array(states)
+
+
+def stepped(plant: Plant, voltages, durations):
+    rows = [(plant.position, plant.velocity, plant.deflection, plant.deflection_rate)]
+    for u, duration in zip(voltages, durations):
+        plant.step(float(u), float(duration))
+        rows.append((plant.position, plant.velocity, plant.deflection, plant.deflection_rate))
+    return np.array(rows)
+
+
+def assert_matches(mine, reference, mode):
+    """Each state variable to 1e-9 of its largest magnitude over the run."""
+    columns = 4 if mode is not None else 2
+    for k in range(columns):
+        scale = np.max(np.abs(reference[:, k]))
+        assert np.max(np.abs(mine[:, k] - reference[:, k])) <= 1e-9 * scale, k
+
+
+@pytest.mark.parametrize('mode', MODES)
+@pytest.mark.parametrize('durations', ['fixed', 'random'])
+def test_random_voltages_match_cont2discrete_and_dlsim(mode, durations):
     rng = np.random.default_rng(3)
-    voltages = rng.uniform(-24, 24, 400)
-    model = MotorModel(params, period, position=0.3)
-    positions = [model.position]
-    for u in voltages:
-        model.step(float(u))
-        positions.append(model.position)
-    # theta/u = K1 / (Tm s^2 + s), held voltage between samples
-    system = signal.lti([params.gain], [params.time_constant, 1.0, 0.0])
-    t = np.arange(len(voltages) + 1) * period
-    held = np.append(voltages, voltages[-1])
-    fine = np.linspace(0, t[-1], 40 * len(voltages) + 1)
-    _, reference, _ = signal.lsim(system, held[np.minimum((fine / period + 1e-9).astype(int),
-                                                            len(voltages))], fine, interp=False)
-    assert np.max(np.abs(np.array(positions) - 0.3 - reference[::40])) < 1e-9
+    voltages = rng.uniform(-24.0, 24.0, 400)
+    steps = np.full(400, 1e-3) if durations == 'fixed' else rng.uniform(1e-5, 5e-3, 400)
+    motor = MotorParameters()
+    plant = Plant(motor, mode, position=0.3, velocity=-2.0)
+    x0 = [0.3, -2.0, 0.0, 0.0][:2 if mode is None else 4]
+    reference = oracle(motor, mode, x0, voltages, steps)
+    mine = stepped(plant, voltages, steps)
+    assert_matches(mine, reference, mode)
+    if mode is None:
+        assert np.all(mine[:, 2:] == 0.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(gain=st.floats(0.1, 10.0), time_constant=st.floats(1e-3, 0.5),
+       frequency=st.floats(1.0, 200.0), damping=st.sampled_from([0.0]) | st.floats(0.0, 0.9),
+       lever=st.floats(0.01, 2.0), seed=st.integers(0, 2**16))
+def test_any_parameters_match_the_oracle(gain, time_constant, frequency, damping, lever, seed):
+    rng = np.random.default_rng(seed)
+    voltages = rng.uniform(-24.0, 24.0, 60)
+    steps = rng.uniform(1e-5, 1e-2, 60)
+    motor = MotorParameters(gain=gain, time_constant=time_constant)
+    mode = Mode(frequency, damping, lever)
+    x0 = [rng.uniform(-1, 1), rng.uniform(-10, 10), rng.uniform(-1e-3, 1e-3),
+          rng.uniform(-0.1, 0.1)]
+    plant = Plant(motor, mode, x0[0], x0[1])
+    plant.deflection, plant.deflection_rate = x0[2], x0[3]
+    assert_matches(stepped(plant, voltages, steps), oracle(motor, mode, x0, voltages, steps),
+                   mode)
+
+
+def test_motor_step_is_the_plant_without_its_mode():
+    plant = Plant(MotorParameters(), Mode(30.0))
+    plant.step(9.0, 1.7e-3)
+    assert motor_step(MotorParameters(), 0.0, 0.0, 9.0, 1.7e-3) == \
+        (plant.position, plant.velocity)
+    assert motor_step(MotorParameters(), 0.4, 2.0, 9.0, 0.0) == (0.4, 2.0)
 
 
 def test_acceleration_and_torque_follow_eq_24_and_21():
     params = MotorParameters()
-    model = MotorModel(params, 1e-3)
-    model.step(12.0)
-    alpha = (params.gain * 12.0 - model.velocity) / params.time_constant
-    assert model.acceleration == pytest.approx(alpha)
-    assert model.torque() == pytest.approx(params.inertia * alpha + params.damping * model.velocity)
+    plant = Plant(params)
+    plant.step(12.0, 1e-3)
+    alpha = (params.gain * 12.0 - plant.velocity) / params.time_constant
+    assert plant.acceleration == pytest.approx(alpha, rel=1e-12)
+    assert plant.torque() == pytest.approx(params.inertia * alpha + params.damping * plant.velocity,
+                                           rel=1e-12)
 
 
 def test_load_torque_enters_through_k2():
-    loaded = MotorModel(MotorParameters(load_gain=5.0), 1e-3)
-    free = MotorModel(MotorParameters(), 1e-3)
-    loaded.step(10.0, load_torque=0.5)
-    free.step(10.0 - 5.0 * 0.5 / 1.70)
+    loaded = Plant(MotorParameters(load_gain=5.0), Mode(30.0))
+    free = Plant(MotorParameters(), Mode(30.0))
+    loaded.step(10.0, 1e-3, load_torque=0.5)
+    free.step(10.0 - 5.0 * 0.5 / 1.70, 1e-3)
     assert loaded.velocity == pytest.approx(free.velocity, rel=1e-12)
+    assert loaded.deflection == pytest.approx(free.deflection, rel=1e-12)
+
+
+def test_a_rigid_plant_never_deflects():
+    plant = Plant(MotorParameters())
+    plant.step(24.0, 0.01)
+    assert plant.position > 0.0 and (plant.deflection, plant.deflection_rate) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize('duration', [-1e-3, math.nan, math.inf])
+def test_bad_step_durations_are_named(duration):
+    with pytest.raises(ValueError, match='duration'):
+        Plant(MotorParameters(), Mode(30.0)).step(1.0, duration)
 
 
 @pytest.mark.parametrize('field', ['gain', 'time_constant', 'inertia'])

@@ -4,7 +4,8 @@ import math
 import pytest
 
 from cover_planner.pid import PLANT_GAIN, PLANT_POLE, IncrementalPid, PidGains
-from cover_planner.motor import MotorModel, MotorParameters
+from cover_planner.motor import MotorParameters
+from cover_planner.plant import Plant
 
 
 def test_default_gains_place_a_triple_pole_at_minus_100():
@@ -43,10 +44,10 @@ def test_feedforward_shares_the_clamp():
 
 
 def test_closed_loop_on_the_plant_settles_on_a_step():
-    motor = MotorModel(MotorParameters(), 1e-3)
+    motor = Plant(MotorParameters())
     pid = IncrementalPid(PidGains(), 1e-3)
     for _ in range(1000):
-        motor.step(pid.update(0.1 - motor.position))
+        motor.step(pid.update(0.1 - motor.position), 1e-3)
     assert motor.position == pytest.approx(0.1, abs=1e-6)
 
 
