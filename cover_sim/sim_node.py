@@ -12,6 +12,7 @@ import math
 from typing import Any, Optional
 
 import numpy as np
+from geometry_msgs.msg import Vector3Stamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
@@ -23,7 +24,9 @@ from std_msgs.msg import Float64
 from cover_planner import messages
 from cover_planner.node_main import WarnOnce, run
 from cover_planner.node_params import Param, Settings
-from cover_planner.motor import MotorModel, MotorParameters
+from cover_planner.motor import MotorParameters
+from cover_planner.plant import Plant
+from cover_planner.vibration import DEFAULT_DAMPING, DEFAULT_LEVER, Mode
 
 PARAMS = [
     Param('joint_name', 'cover_joint', 'joint name in joint_states'),
@@ -47,6 +50,10 @@ PARAMS = [
           choices=('realtime', 'simulated')),
     Param('step_timeout', 0.05, 'simulated mode: wall time to wait for a command (s)',
           0.0, 10.0, low_open=True),
+    Param('mode_frequency', 0.0, "cover's first bending mode (Hz), 0 = rigid cover", 0.0, 1e4),
+    Param('mode_damping', DEFAULT_DAMPING, "damping ratio zeta of the cover's mode", 0.0, 0.999),
+    Param('mode_lever', DEFAULT_LEVER, "effective lever L of the cover's mode (m)", 0.0, 100.0,
+          low_open=True),
 ]
 
 
@@ -55,7 +62,8 @@ class Sim(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('sim', **kwargs)
-        self._model: Optional[MotorModel] = None
+        self._model: Optional[Plant] = None
+        self._tip = None  # cover/tip_deflection, while the cover has a mode
         self._timer = None
         self._voltage = 0.0
         self._command_time = None  # when the held voltage arrived, in the sim's time
@@ -77,13 +85,16 @@ class Sim(Node):
     def _apply(self, values: dict[str, Any]) -> None:
         params = MotorParameters(values['motor_gain'], values['motor_time_constant'],
                                  values['inertia'], values['damping'], values['load_gain'])
-        period = 1.0 / values['rate_hz']
+        mode = Mode(values['mode_frequency'], values['mode_damping'], values['mode_lever']) \
+            if values['mode_frequency'] > 0.0 else None
+        self._period = 1.0 / values['rate_hz']
         if self._model is None:
-            self._model = MotorModel(params, period, position=values['initial_position'])
+            self._model = Plant(params, mode, position=values['initial_position'])
             self._sim_time = 0
             self._rng = np.random.default_rng(values['noise_seed'])
-        elif (params, period) != (self._model.params, self._model.period):
-            self._model = MotorModel(params, period, self._model.position, self._model.velocity)
+        elif (params, mode) != (self._model.motor, self._model.mode):
+            self._model = replant(self._model, params, mode)
+        self._offer_tip(mode is not None)
         if self._timer is not None:
             self.destroy_timer(self._timer)
         if values['time_mode'] == 'simulated':
@@ -123,8 +134,8 @@ class Sim(Node):
         model = self._model
         self._awaiting = False
         if self._mode == 'simulated':
-            model.step(self._held_voltage(), self.settings['load_torque'])
-            self._sim_time += int(round(model.period * 1e9))
+            model.step(self._held_voltage(), self._period, self.settings['load_torque'])
+            self._sim_time += int(round(self._period * 1e9))
         else:
             self._advance_to(self.get_clock().now())
         self._publish()
@@ -136,7 +147,7 @@ class Sim(Node):
         elapsed = (now - self._stepped).nanoseconds * 1e-9 if self._stepped else 0.0
         self._stepped = now
         if elapsed > 0.0:
-            model.step(self._held_voltage(), self.settings['load_torque'], elapsed)
+            model.step(self._held_voltage(), elapsed, self.settings['load_torque'])
 
     def _held_voltage(self) -> float:
         timeout = self.settings['command_timeout']
@@ -157,10 +168,33 @@ class Sim(Node):
                            velocity=[model.velocity], effort=[model.torque()])
         state.header.stamp = now.to_msg()
         self._states.publish(state)
+        if self._tip is not None:
+            tip = Vector3Stamped()
+            tip.header.stamp = state.header.stamp
+            tip.header.frame_id = self.settings['joint_name'] + '_tip'
+            tip.vector.z = model.deflection
+            self._tip.publish(tip)
         if self._mode == 'simulated':
             self._clock_publisher.publish(ClockMessage(clock=now.to_msg()))
             self._awaiting = True
             self._last_publish = self._wall.now()
+
+    def _offer_tip(self, flexible: bool) -> None:
+        """cover/tip_deflection exists while the simulated cover has a mode."""
+        if flexible and self._tip is None:
+            self._tip = self.create_publisher(Vector3Stamped, messages.TIP_DEFLECTION_TOPIC,
+                                              messages.NEWEST)
+        elif not flexible and self._tip is not None:
+            self.destroy_publisher(self._tip)
+            self._tip = None
+
+
+def replant(old: Plant, motor: MotorParameters, mode: Optional[Mode]) -> Plant:
+    """A plant with new constants that carries on from old's state."""
+    plant = Plant(motor, mode, old.position, old.velocity)
+    if mode is not None:
+        plant.deflection, plant.deflection_rate = old.deflection, old.deflection_rate
+    return plant
 
 
 def main(args=None) -> None:
