@@ -21,6 +21,9 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: reliable, depth 1: commands, newest wins
 NEWEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+#: reliable, volatile, depth 10: a 1 kHz stream (tip deflection) that a recorder or a
+#: test reads sample by sample, while the writer never blocks on a slow reader
+SAMPLES = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: best effort, depth 1: feedback for control, so a late reader gets the newest
 #: sample, not a backlog (matches sensor-data and reliable publishers alike)
 FRESHEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)

@@ -77,7 +77,7 @@ class Sim(Node):
                                              qos_profile_sensor_data)
         self._clock_publisher = self.create_publisher(ClockMessage, '/clock', 10)
         self.create_subscription(Float64, messages.VOLTAGE_TOPIC, self._on_command,
-                                 messages.NEWEST)
+                                 messages.SAMPLES)
         self._publish()
         # also warms rclpy's logging (its first call scans every module: tens of ms)
         self.get_logger().info(f'ready: {self._mode} time, {self.settings["rate_hz"]:g} Hz')
@@ -183,7 +183,7 @@ class Sim(Node):
         """cover/tip_deflection exists while the simulated cover has a mode."""
         if flexible and self._tip is None:
             self._tip = self.create_publisher(Vector3Stamped, messages.TIP_DEFLECTION_TOPIC,
-                                              messages.NEWEST)
+                                              messages.SAMPLES)
         elif not flexible and self._tip is not None:
             self.destroy_publisher(self._tip)
             self._tip = None

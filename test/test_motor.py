@@ -1,49 +1,18 @@
-"""The plant (motor of eq. 23-26 plus the cover's mode) against scipy.signal as the oracle.
-
-The oracle is the augmented linear system x = [theta, omega, q, q'], u = voltage:
-    theta' = omega, omega' = (K1 u - omega) / Tm,
-    q'' = -2 zeta wn q' - wn^2 q - L omega'
-discretised by scipy's cont2discrete (matrix exponential) and run by dlsim.
-"""
+"""The plant (motor of eq. 23-26 plus the cover's mode) against scipy.signal as the oracle
+(zoh_oracle: cont2discrete and dlsim of the augmented system [theta, omega, q, q'])."""
 import math
 
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
-from scipy import signal
 
 from cover_planner.motor import MotorParameters
 from cover_planner.plant import Plant, motor_step
 from cover_planner.vibration import Mode
 
+from zoh_oracle import oracle
+
 MODES = [None, Mode(30.0, 0.0, 0.3), Mode(30.0, 0.02, 0.3), Mode(80.0, 0.5, 1.0)]
-
-
-def augmented(motor: MotorParameters, mode):
-    """Continuous (A, B) of [theta, omega, q, q'] (just [theta, omega] without a mode)."""
-    tm, k1 = motor.time_constant, motor.gain
-    if mode is None:
-        return np.array([[0.0, 1.0], [0.0, -1.0 / tm]]), np.array([[0.0], [k1 / tm]])
-    wn, zeta, lever = mode.natural_frequency, mode.damping, mode.lever
-    a = np.array([[0.0, 1.0, 0.0, 0.0],
-                  [0.0, -1.0 / tm, 0.0, 0.0],
-                  [0.0, 0.0, 0.0, 1.0],
-                  [0.0, lever / tm, -wn**2, -2.0 * zeta * wn]])
-    b = np.array([[0.0], [k1 / tm], [0.0], [-lever * k1 / tm]])
-    return a, b
-
-
-def oracle(motor, mode, x0, voltages, durations):
-    """The state after each held voltage, by cont2discrete per duration and dlsim."""
-    a, b = augmented(motor, mode)
-    size = a.shape[0]
-    states, x = [np.array(x0, dtype=float)], np.array(x0, dtype=float)
-    for u, duration in zip(voltages, durations):
-        system = signal.cont2discrete((a, b, np.eye(size), np.zeros((size, 1))), duration, 'zoh')
-        _, _, xs = signal.dlsim(system, np.array([[u], [u]]), x0=x)
-        x = xs[1]
-        states.append(x)
-    return np.array(states)
 
 
 def stepped(plant: Plant, voltages, durations):
