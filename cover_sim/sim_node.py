@@ -77,7 +77,7 @@ class Sim(Node):
                                              qos_profile_sensor_data)
         self._clock_publisher = self.create_publisher(ClockMessage, '/clock', 10)
         self.create_subscription(Float64, messages.VOLTAGE_TOPIC, self._on_command,
-                                 messages.SAMPLES)
+                                 messages.NEWEST)
         self._publish()
         # also warms rclpy's logging (its first call scans every module: tens of ms)
         self.get_logger().info(f'ready: {self._mode} time, {self.settings["rate_hz"]:g} Hz')
