@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any, Optional
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
@@ -153,7 +154,7 @@ class Controller(Node):
         except ValueError as error:
             self._refuse(str(error))
             return
-        start = self.get_clock().now()
+        start = self._next_tick()
         if message.header.stamp.sec or message.header.stamp.nanosec:
             start = Time.from_msg(message.header.stamp, clock_type=self.get_clock().clock_type)
         self._motion = _Motion(points, start)
@@ -162,6 +163,14 @@ class Controller(Node):
         self._state = 'moving'
         self._publish_status(OK, f'following {len(points.times)} points over '
                                  f'{points.duration:.4f} s')
+
+    def _next_tick(self) -> Time:
+        """When the next command goes out: a trajectory starting now would run up to a
+        period with nothing commanded, and its first period's feedforward would be lost."""
+        now = self.get_clock().now()
+        if self._ticked is None:
+            return now
+        return max(now, self._ticked + Duration(nanoseconds=round(self._period * 1e9)))
 
     def _check_start(self, points: PointTrajectory, info) -> None:
         source = info.get('source_timestamp', 0) if isinstance(info, dict) else 0

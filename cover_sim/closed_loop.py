@@ -16,6 +16,7 @@ from typing import Any, Optional
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import Vector3Stamped
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -34,6 +35,7 @@ from cover_planner.trajectory import PointTrajectory
 from cover_sim.sim_node import Sim
 
 TERMINAL = ('succeeded', 'aborted')
+RESIDUAL_WINDOW = 0.5  # s after t3 over which the residual vibration is measured
 NODES = {'sim': Sim, 'controller': Controller, 'planner': Planner}
 
 
@@ -45,6 +47,7 @@ class Recording:
     voltages: list[tuple[float, float]] = field(default_factory=list)
     statuses: list[dict[str, str]] = field(default_factory=list)
     trajectories: list[JointTrajectory] = field(default_factory=list)
+    tips: list[tuple[float, float]] = field(default_factory=list)  # stamp, deflection q (m)
 
 
 class Client(Node):
@@ -63,6 +66,8 @@ class Client(Node):
                                  messages.LATCHED)
         self.create_subscription(JointTrajectory, messages.TRAJECTORY_TOPIC,
                                  self.recording.trajectories.append, messages.LATCHED)
+        self.create_subscription(Vector3Stamped, messages.TIP_DEFLECTION_TOPIC, self._on_tip,
+                                 messages.SAMPLES)
 
     def now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -71,6 +76,10 @@ class Client(Node):
         stamp = Time.from_msg(message.header.stamp).nanoseconds * 1e-9
         self.recording.states.append((stamp, message.position[0], message.velocity[0],
                                       message.effort[0]))
+
+    def _on_tip(self, message: Vector3Stamped) -> None:
+        stamp = Time.from_msg(message.header.stamp).nanoseconds * 1e-9
+        self.recording.tips.append((stamp, message.vector.z))
 
     def _on_voltage(self, message: Float64) -> None:
         self.recording.voltages.append((self.now(), message.data))
@@ -166,14 +175,15 @@ class ClosedLoop:
         after = len(recording.statuses)
         response = self.call(name)
         if not response.success:
-            return MoveReport(response, None, None, math.nan, [])
+            return MoveReport(response, None, None, math.nan, [], [])
         status = self.wait_for_end(after)
         start = float(status['trajectory_start_s'])
         trajectory = recording.trajectories[-1]
         duration = trajectory.points[-1].time_from_start
         end = start + duration.sec + duration.nanosec * 1e-9
         self.spin_until(lambda: self.client.now() >= end + settle, 60.0)
-        return MoveReport(response, status, trajectory, start, list(recording.states))
+        return MoveReport(response, status, trajectory, start, list(recording.states),
+                          list(recording.tips))
 
     def close(self) -> None:
         self.executor.shutdown()
@@ -191,6 +201,7 @@ class MoveReport:
     trajectory: Optional[JointTrajectory]
     start: float
     states: list[tuple[float, float, float, float]]
+    tips: list[tuple[float, float]]
 
     def value(self, key: str) -> float:
         return float(self.status[key])
@@ -209,6 +220,16 @@ class MoveReport:
         rows = np.array(self.states)
         rows[:, 0] -= self.start
         return rows[rows[:, 0] >= after]
+
+    @property
+    def residual_vibration(self) -> float:
+        """Measured residual (interface.md): max |q| over [t3, t3 + RESIDUAL_WINDOW] after the
+        trajectory's start, from cover/tip_deflection; nan without a full window of it."""
+        end = self.start + self.points.duration
+        window = [abs(q) for t, q in self.tips if end <= t <= end + RESIDUAL_WINDOW]
+        if not self.tips or self.tips[-1][0] < end + RESIDUAL_WINDOW:
+            return math.nan
+        return max(window)
 
     def final_error(self, at: float) -> float:
         """|goal - position| at the sample nearest to `at` s after the start."""
