@@ -81,3 +81,30 @@ def plot_tracking(path: str, time: np.ndarray, planned: np.ndarray, measured: np
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
+
+
+def plot_tip_deflection(path: str, series: Mapping[str, tuple[np.ndarray, np.ndarray]],
+                        bound: float, title: str = '') -> None:
+    """Measured tip deflection q of labelled moves against t from each start (a measured
+    Fig. 10): q in um, and |q| on a log scale against the bound; series maps
+    label -> (t (s), q (m))."""
+    figure, axes = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True)
+    for index, (label, (t, q)) in enumerate(series.items()):
+        style = '-' if index % 2 == 0 else '--'
+        microns = np.asarray(q) * 1e6
+        axes[0].plot(t, microns, style, label=label)
+        axes[1].semilogy(t, np.maximum(np.abs(microns), 1e-3), style, linewidth=0.8)
+    axes[1].axhline(bound * 1e6, color='k', linewidth=0.8)
+    axes[1].annotate(f'{bound * 1e6:g} um', (0.0, bound * 1e6), textcoords='offset points',
+                     xytext=(2, 3), fontsize=8)
+    axes[1].set_ylim(1e-2, None)
+    axes[0].set_ylabel('tip deflection q / um')
+    axes[1].set_ylabel('|q| / um')
+    for axis in axes:
+        axis.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[0].set_title(title, fontsize=9)
+    axes[-1].set_xlabel('t from the trajectory start / s')
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
