@@ -21,8 +21,8 @@ MODE_PARAMS = {'mode_frequency': MODE.frequency, 'mode_damping': MODE.damping,
 SIM = {**MODE_PARAMS, 'step_timeout': 5.0}
 
 
-def open_with(planner):
-    loop = ClosedLoop(domain_id=DOMAIN, planner=planner, sim=SIM)
+def open_with(planner, sim=SIM):
+    loop = ClosedLoop(domain_id=DOMAIN, planner=planner, sim=sim)
     try:
         report = loop.move('open', settle=RESIDUAL_WINDOW + 0.05)
     finally:
@@ -65,3 +65,12 @@ def test_every_step_of_the_window_is_measured(aware):
     end = aware.start + aware.points.duration
     window = [t for t, _ in aware.tips if end <= t <= end + RESIDUAL_WINDOW]
     assert len(window) >= round(RESIDUAL_WINDOW * 1000)  # the sim's 1 kHz, none lost
+
+
+@pytest.mark.parametrize('factor', [0.9, 1.1])
+def test_the_bound_holds_when_the_cover_is_at_the_edge_of_the_band(factor):
+    """The planner assumes 30 Hz +- frequency_tolerance (0.1); the real cover is off."""
+    report = open_with(MODE_PARAMS, {**SIM, 'mode_frequency': factor * MODE.frequency})
+    print(f'cover at {factor * MODE.frequency:g} Hz: measured residual '
+          f'{report.residual_vibration * 1e6:.3f} um')
+    assert report.residual_vibration <= 5e-6
