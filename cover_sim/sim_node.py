@@ -101,7 +101,7 @@ class Sim(Node):
             self._timer = self.create_timer(values['step_timeout'], self._on_step_timeout,
                                             clock=self._wall)
         else:
-            self._timer = self.create_timer(period, self._step_and_publish)
+            self._timer = self.create_timer(self._period, self._step_and_publish)
         self._mode = values['time_mode']
 
     # time -------------------------------------------------------------------------------

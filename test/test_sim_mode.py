@@ -144,3 +144,27 @@ def test_a_bad_mode_at_start_is_named():
             Sim(context=context, parameter_overrides=[Parameter('mode_damping', value=1.5)])
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def test_in_realtime_each_state_has_its_tip_deflection():
+    context = Context()
+    rclpy.init(context=context, domain_id=DOMAIN)
+    sim = Sim(context=context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in FLEXIBLE.items()])
+    driver = Driver([12.0] * 100, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(sim)
+    executor.add_node(driver)
+    try:
+        while len(driver.states) < 100:
+            executor.spin_once(timeout_sec=1.0)
+        for _ in range(10):  # the tips of the last states
+            executor.spin_once(timeout_sec=0.01)
+    finally:
+        executor.shutdown()
+        sim.destroy_node()
+        driver.destroy_node()
+        rclpy.try_shutdown(context=context)
+    tips = {stamp(tip): tip.vector.z for tip in driver.tips}
+    matched = [tips[stamp(state)] for state in driver.states[:90] if stamp(state) in tips]
+    assert len(matched) >= 80 and max(abs(q) for q in matched) > 1e-6  # 12 V shakes it
