@@ -129,7 +129,7 @@ class ControlLaw:
 
     def accept(self, points: PointTrajectory, now: int, start: Optional[int] = None,
                published: Optional[int] = None) -> None:
-        """Follow points from start (ns; now if None), or ValueError saying why not.
+        """Follow points from start (ns; the next period if None), or ValueError saying why not.
 
         published is the message's source timestamp (ns), when known.
         """
@@ -145,11 +145,18 @@ class ControlLaw:
         if distance > self.settings.start_tolerance:
             raise ValueError(f'first point {points.positions[0]:.6g} rad is {distance:.3g} rad '
                              f'from the measured position {measured:.6g} rad')
-        self.motion = Motion(points, now if start is None else start)
+        self.motion = Motion(points, self._next_tick(now) if start is None else start)
         self._hold = None
         self._pid.reset()
         self._set(MOVING, OK, f'following {len(points.times)} points over '
                               f'{points.duration:.4f} s')
+
+    def _next_tick(self, now: int) -> int:
+        """When the next command goes out: a trajectory starting now would run up to a
+        period with nothing commanded, and its first period's feedforward would be lost."""
+        if self._ticked is None:
+            return now
+        return max(now, self._ticked + round(self.settings.period * 1e9))
 
     def refuse(self, reason: str) -> None:
         """A trajectory could not be taken: a running motion goes on, otherwise aborted."""

@@ -17,6 +17,7 @@ import random
 import threading
 from typing import Any, Optional
 
+from geometry_msgs.msg import Vector3Stamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMessage
@@ -29,6 +30,7 @@ from cover_planner.node_main import WarnOnce, run
 from cover_planner.node_params import Param, Settings
 from cover_planner.plant import Plant
 from cover_planner.polling import Deadlines, Polled, Waiter, ignore, take_all
+from cover_planner.vibration import DEFAULT_DAMPING, DEFAULT_LEVER, Mode
 from cover_sim.drive import Drive
 
 PARAMS = [
@@ -53,6 +55,10 @@ PARAMS = [
           choices=('realtime', 'simulated')),
     Param('step_timeout', 0.05, 'simulated mode: wall time to wait for a command (s)',
           0.0, 10.0, low_open=True),
+    Param('mode_frequency', 0.0, "cover's first bending mode (Hz), 0 = rigid cover", 0.0, 1e4),
+    Param('mode_damping', DEFAULT_DAMPING, "damping ratio zeta of the cover's mode", 0.0, 0.999),
+    Param('mode_lever', DEFAULT_LEVER, "effective lever L of the cover's mode (m)", 0.0, 100.0,
+          low_open=True),
 ]
 
 
@@ -65,6 +71,7 @@ class Sim(Node):
         self._drive: Optional[Drive] = None
         self._mode: Optional[str] = None
         self._awaiting = False
+        self._tip = None  # cover/tip_deflection, while the cover has a mode
         self._warn_once = WarnOnce(self.get_logger())
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_publish = self._wall.now()
@@ -96,18 +103,20 @@ class Sim(Node):
             raise ValueError(f'time_mode is {self._mode!r} until the sim restarts')
         motor = MotorParameters(values['motor_gain'], values['motor_time_constant'],
                                 values['inertia'], values['damping'], values['load_gain'])
+        mode = Mode(values['mode_frequency'], values['mode_damping'], values['mode_lever']) \
+            if values['mode_frequency'] > 0.0 else None
         with self._lock:
             if self._drive is None:
                 self._mode = values['time_mode']
                 self._noise = random.Random(values['noise_seed'])
                 start = 0 if self._mode == 'simulated' else self.get_clock().now().nanoseconds
-                self._drive = Drive(Plant(motor, position=values['initial_position']), start)
-            elif motor != self._drive.plant.motor:
-                plant = self._drive.plant
-                self._drive.plant = Plant(motor, position=plant.position, velocity=plant.velocity)
+                self._drive = Drive(Plant(motor, mode, position=values['initial_position']), start)
+            elif (motor, mode) != (self._drive.plant.motor, self._drive.plant.mode):
+                self._drive.plant = replant(self._drive.plant, motor, mode)
             self._drive.configure(values['max_voltage'], values['command_timeout'],
                                   values['load_torque'])
             self._period_ns = round(1e9 / values['rate_hz'])
+        self._offer_tip(mode is not None)
 
     def destroy_node(self) -> None:
         self._stop.set()
@@ -177,15 +186,39 @@ class Sim(Node):
             state.position[0] = plant.position + (self._noise.gauss(0.0, noise) if noise else 0.0)
             state.velocity[0] = plant.velocity
             state.effort[0] = plant.torque()
+            deflection = plant.deflection if self._tip is not None else None
         state.name[0] = self.settings['joint_name']
         state.header.stamp.sec, state.header.stamp.nanosec = divmod(now, 1_000_000_000)
         self._states.publish(state)
+        if deflection is not None:
+            tip = Vector3Stamped()
+            tip.header.stamp = state.header.stamp
+            tip.header.frame_id = self.settings['joint_name'] + '_tip'
+            tip.vector.z = float(deflection)
+            self._tip.publish(tip)
         if self._mode == 'simulated':
             clock = ClockMessage()
             clock.clock.sec, clock.clock.nanosec = divmod(now, 1_000_000_000)
             self._clock_publisher.publish(clock)
             self._awaiting = True
             self._last_publish = self._wall.now()
+
+    def _offer_tip(self, flexible: bool) -> None:
+        """cover/tip_deflection exists while the simulated cover has a mode."""
+        if flexible and self._tip is None:
+            self._tip = self.create_publisher(Vector3Stamped, messages.TIP_DEFLECTION_TOPIC,
+                                              messages.SAMPLES)
+        elif not flexible and self._tip is not None:
+            self.destroy_publisher(self._tip)
+            self._tip = None
+
+
+def replant(old: Plant, motor: MotorParameters, mode: Optional[Mode]) -> Plant:
+    """A plant with new constants that carries on from old's state."""
+    plant = Plant(motor, mode, old.position, old.velocity)
+    if mode is not None:
+        plant.deflection, plant.deflection_rate = old.deflection, old.deflection_rate
+    return plant
 
 
 def main(args=None) -> None:
