@@ -1,0 +1,288 @@
+"""Outside client processes of the deployment tests: `python deployment_clients.py ROLE`.
+
+monitor    what a user's monitoring tool does: subscribes joint_states (default QoS:
+           reliable, depth 10), cover/voltage_command and cover/motion_status, calls
+           cover/open and cover/close; one JSON object per line on stdout per command.
+bystander  subscribes joint_states (reliable) and cover/voltage_command, does nothing else;
+           the harness SIGKILLs it mid-motion.
+relay      forwards raw_joint_states to joint_states; told `{"cmd": "hold", "seconds": S}`
+           it holds every sample for S and then publishes them all at once (a stall, then
+           a burst of old samples, as DDS delivered them in issue 7).
+
+Commands arrive as JSON lines on stdin; end of stdin ends the process, so a harness that
+dies leaves no client behind. Only names from shared/interface.md, no package import: these
+are the outside world. Times are time.monotonic(), one clock for every process here.
+"""
+from __future__ import annotations
+
+import json
+import math
+import queue
+import sys
+import threading
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+
+JOINT_STATES = 'joint_states'
+VOLTAGE = 'cover/voltage_command'
+STATUS = 'cover/motion_status'
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+TERMINAL = ('succeeded', 'aborted')
+OPEN_SIDE_RAD = math.radians(60.0)  # toggle: above this the cover counts as open
+
+
+def say(**event) -> None:
+    sys.stdout.write(json.dumps(event) + '\n')
+    sys.stdout.flush()
+
+
+def commands() -> queue.Queue:
+    """stdin's JSON lines, then None at end of file."""
+    lines: queue.Queue = queue.Queue()
+
+    def read() -> None:
+        for line in sys.stdin:
+            if line.strip():
+                lines.put(json.loads(line))
+        lines.put(None)
+
+    threading.Thread(target=read, daemon=True).start()
+    return lines
+
+
+class Window:
+    """Everything received between a move request and the end of its settle time."""
+
+    def __init__(self) -> None:
+        self.arrivals: list[float] = []
+        self.stamps: list[float] = []
+        self.voltages: list[tuple[float, float]] = []
+        self.statuses: list[tuple[float, dict]] = []
+
+    def first(self, states: tuple[str, ...]):
+        return next(((t, s) for t, s in self.statuses if s['state'] in states), (None, None))
+
+
+class Monitor(Node):
+    def __init__(self, joint_states_qos) -> None:
+        super().__init__('deployment_monitor')
+        self.window: Window | None = None
+        self.position: float | None = None
+        self.seen = {'joint_states': 0, 'voltage': 0, 'status': 0}
+        self.triggers = {name: self.create_client(Trigger, f'cover/{name}')
+                         for name in ('open', 'close')}
+        self.create_subscription(JointState, JOINT_STATES, self._on_state, joint_states_qos)
+        self.create_subscription(Float64, VOLTAGE, self._on_voltage, 10)
+        self.create_subscription(DiagnosticStatus, STATUS, self._on_status, LATCHED)
+
+    def _on_state(self, message: JointState) -> None:
+        self.seen['joint_states'] += 1
+        self.position = message.position[0] if message.position else None
+        if self.window is not None:
+            self.window.arrivals.append(time.monotonic())
+            stamp = message.header.stamp
+            self.window.stamps.append(stamp.sec + stamp.nanosec * 1e-9)
+
+    def _on_voltage(self, message: Float64) -> None:
+        self.seen['voltage'] += 1
+        if self.window is not None:
+            self.window.voltages.append((time.monotonic(), message.data))
+
+    def _on_status(self, message: DiagnosticStatus) -> None:
+        self.seen['status'] += 1
+        if self.window is not None:
+            values = {kv.key: kv.value for kv in message.values}
+            values['message'] = message.message
+            self.window.statuses.append((time.monotonic(), values))
+            if values['state'] == 'moving':
+                say(event='moving', t=time.monotonic())
+
+
+class MonitorProcess:
+    """Runs the monitor's commands while spinning its node, so it never stops listening."""
+
+    def __init__(self, node: Monitor, executor: SingleThreadedExecutor) -> None:
+        self.node, self.executor = node, executor
+
+    def spin_until(self, done, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while not done():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.005)
+        return True
+
+    def ready(self, timeout: float, joint_states_timeout: float) -> None:
+        """Services, status and voltage (the planner and controller), then joint_states."""
+        seen = self.node.seen
+        up = self.spin_until(lambda: all(t.service_is_ready()
+                                         for t in self.node.triggers.values())
+                             and seen['status'] and seen['voltage'], timeout)
+        self.spin_until(lambda: seen['joint_states'] > 0, joint_states_timeout)
+        say(event='ready', up=bool(up), **seen)
+
+    def fresh_state(self, timeout: float) -> None:
+        """Wait for a joint_states sample that arrives after this command."""
+        count = self.node.seen['joint_states']
+        ok = self.spin_until(lambda: self.node.seen['joint_states'] > count, timeout)
+        say(event='fresh_state', ok=ok)
+
+    def call(self, direction: str, timeout: float):
+        """(name, response): retries while the planner has no joint state yet or is
+        still ending the last motion; toggle picks the side the cover is not on."""
+        names = [direction]
+        if direction == 'toggle':
+            position = self.node.position
+            names = ['close', 'open'] if position is not None and position > OPEN_SIDE_RAD \
+                else ['open', 'close']
+        deadline = time.monotonic() + timeout
+        while True:
+            for name in names:
+                future = self.node.triggers[name].call_async(Trigger.Request())
+                if not self.spin_until(future.done, max(deadline - time.monotonic(), 0.1)):
+                    return name, None
+                response = future.result()
+                if response.success or 'already at' not in response.message:
+                    break
+            retry = 'no joint state' in response.message or 'still running' in response.message
+            if response.success or not retry or time.monotonic() > deadline:
+                return name, response
+            self.spin_until(lambda: False, 0.2)
+
+    def move(self, direction: str, end_timeout: float, settle: float,
+             call_timeout: float) -> None:
+        window = self.node.window = Window()
+        requested = time.monotonic()
+        name, response = self.call(direction, call_timeout)
+        answered = time.monotonic()
+        if response is not None and response.success:
+            self.spin_until(lambda: window.first(TERMINAL)[0] is not None, end_timeout)
+            self.spin_until(lambda: False, settle)
+        self.node.window = None
+        say(event='result', **report(window, name, response, requested, answered))
+
+
+def report(window: Window, name: str, response, requested: float, answered: float) -> dict:
+    ended, status = window.first(TERMINAL)
+    aborted, _ = window.first(('aborted',))
+    moving, _ = window.first(('moving',))
+    status = status or {}
+    after_abort = [v for t, v in window.voltages if aborted is not None and t > aborted]
+    return {
+        'direction': name,
+        'answered': response is not None,
+        'success': bool(response and response.success),
+        'response': response.message if response else 'no answer',
+        'state': status.get('state', 'none'),
+        'states': [s['state'] for _, s in window.statuses],
+        'status_message': status.get('message', ''),
+        'max_tracking_error_rad': float(status.get('max_tracking_error_rad', 'nan')),
+        'final_error_rad': float(status.get('final_error_rad', 'nan')),
+        'late_periods': int(status.get('late_periods', 0)),
+        'control_periods': int(status.get('control_periods', 0)),
+        't_request': requested, 't_answer': answered, 't_moving': moving, 't_end': ended,
+        't_aborted': aborted,
+        'joint_states': len(window.arrivals),
+        'max_gap_s': _max_gap(window.arrivals),
+        'max_stamp_gap_s': _max_gap(window.stamps),
+        'voltages': len(window.voltages),
+        'max_abs_voltage': max((abs(v) for _, v in window.voltages), default=math.nan),
+        'last_voltage': window.voltages[-1][1] if window.voltages else math.nan,
+        'voltages_after_abort': [(t - aborted, v) for t, v in window.voltages
+                                 if aborted is not None and t > aborted and v != 0.0],
+        'count_after_abort': len(after_abort),
+    }
+
+
+def _max_gap(times: list[float]) -> float:
+    return max((b - a for a, b in zip(times, times[1:])), default=math.nan)
+
+
+def run_monitor(qos_name: str) -> None:
+    qos = RELIABLE if qos_name == 'reliable' else qos_profile_sensor_data
+    node = Monitor(qos)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    process = MonitorProcess(node, executor)
+    lines = commands()
+    while True:
+        process.spin_until(lambda: not lines.empty(), 3600.0)
+        command = lines.get()
+        if command is None or command['cmd'] == 'quit':
+            return
+        action = command.pop('cmd')
+        getattr(process, action)(**command)
+
+
+def run_bystander() -> None:
+    node = Node('bystander')
+    seen = []  # the controller's voltage, published every period: the bystander is matched
+    node.create_subscription(JointState, JOINT_STATES, lambda message: None, RELIABLE)
+    node.create_subscription(Float64, VOLTAGE, seen.append, RELIABLE)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    lines = commands()
+    while not seen and lines.empty():
+        executor.spin_once(timeout_sec=0.05)
+    say(event='ready')
+    while lines.empty():
+        executor.spin_once(timeout_sec=0.05)
+
+
+def run_relay() -> None:
+    node = Node('relay')
+    publisher = node.create_publisher(JointState, JOINT_STATES,
+                                      QoSProfile(depth=1000,
+                                                 reliability=ReliabilityPolicy.RELIABLE))
+    held: list[JointState] = []
+    hold_until = [0.0]
+
+    def forward(message: JointState) -> None:
+        if time.monotonic() < hold_until[0]:
+            held.append(message)
+            return
+        if held:
+            say(event='released', t=time.monotonic(), count=len(held))
+            for old in held:
+                publisher.publish(old)
+            held.clear()
+        publisher.publish(message)
+
+    node.create_subscription(JointState, 'raw_joint_states', forward, qos_profile_sensor_data)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    lines = commands()
+    while True:
+        executor.spin_once(timeout_sec=0.05)
+        if not lines.empty():
+            command = lines.get()
+            if command is None or command['cmd'] == 'quit':
+                return
+            hold_until[0] = time.monotonic() + command['seconds']
+            say(event='holding', t=time.monotonic())
+
+
+def main() -> None:
+    role, *options = sys.argv[1:]
+    rclpy.init()
+    try:
+        {'monitor': lambda: run_monitor(*options), 'bystander': run_bystander,
+         'relay': run_relay}[role]()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
