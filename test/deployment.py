@@ -162,6 +162,12 @@ class Move:
         return (self.data['t_aborted'] - self.action_time) * 1e3
 
     @property
+    def moving_at_action(self) -> bool:
+        """Still moving when the harness acted: no terminal status before it."""
+        ended = self.data['t_end']
+        return self.action_time is not None and (ended is None or ended > self.action_time)
+
+    @property
     def last_voltage(self) -> float:
         return self.data['last_voltage']
 
@@ -209,6 +215,7 @@ class Deployment:
         self.relayed = relay
         self.nodes: dict[str, Process] = {}
         self.monitor: Optional[Process] = None
+        self.sees_joint_states = False
         self._others: list[Process] = []
 
     def __enter__(self) -> 'Deployment':
@@ -243,6 +250,7 @@ class Deployment:
         ready = self.monitor.expect('ready', timeout=timeout + joint_states_timeout + 30.0)
         if not (ready and ready['up']):
             raise RuntimeError(f'deployment not up: {ready}; {self.dead()}')
+        self.sees_joint_states = ready['joint_states'] > 0
         return ready
 
     def dead(self) -> dict[str, str]:
@@ -260,8 +268,11 @@ class Deployment:
         """A new sim after a kill; returns once the monitor has a sample from it and the
         other nodes have had `discovery` s to match it too."""
         self.start_node('sim')
-        self.monitor.send(cmd='fresh_state', timeout=timeout)
-        self.monitor.expect('fresh_state', timeout=timeout + 10.0)
+        if self.sees_joint_states:
+            self.monitor.send(cmd='fresh_state', timeout=timeout)
+            self.monitor.expect('fresh_state', timeout=timeout + 10.0)
+        else:  # a monitor that cannot match joint_states: give the sim time to start
+            time.sleep(3.0)
         time.sleep(discovery)
 
     def close(self) -> None:

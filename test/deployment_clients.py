@@ -191,7 +191,7 @@ def report(window: Window, name: str, response, requested: float, answered: floa
         'late_periods': int(status.get('late_periods', 0)),
         'control_periods': int(status.get('control_periods', 0)),
         't_request': requested, 't_answer': answered, 't_moving': moving, 't_end': ended,
-        't_aborted': aborted,
+        't_aborted': aborted, 't_done': time.monotonic(),
         'joint_states': len(window.arrivals),
         'max_gap_s': _max_gap(window.arrivals),
         'max_stamp_gap_s': _max_gap(window.stamps),

@@ -1,0 +1,136 @@
+"""The deployment users run, issue 7 item 2: `sim`, `controller`, `planner` as separate
+processes (defaults, realtime) plus a monitoring client process. Each repetition starts a
+fresh deployment and measures idle CPU, consecutive moves, bystander SIGKILLs, sim SIGKILLs
+and SIGINT to each node. Prints one table: targets, each repetition, the spread.
+
+Run: .venv/bin/python bench/bench_deployment.py [--repeats 3] [--moves 10] [--verbose]
+(ROS_DOMAIN_ID 140 by default, LOCALHOST discovery; about 60 s per repetition.)
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
+
+from deployment import (Deployment, bystander_kills, consecutive_moves,  # noqa: E402
+                        interrupts, late_percent, sim_kills, worst)
+
+# (label, target as text); the figures of one repetition come in this order
+ROWS = [
+    ('idle CPU sim (cores)', ''),
+    ('idle CPU controller (cores)', ''),
+    ('idle CPU planner (cores)', ''),
+    ('idle CPU three nodes (cores)', '<= 0.25'),
+    ('idle CPU monitor (cores)', ''),
+    ('moves succeeded', 'all'),
+    ('max tracking error (deg)', '<= 0.05'),
+    ('median of per-move max error (deg)', ''),
+    ('late periods, all moves (%)', '<= 2'),
+    ('late periods, worst move (%)', ''),
+    ('max joint_states gap, moves (ms)', ''),
+    ('bystander kill: moves succeeded', 'all'),
+    ('bystander kill: max joint_states gap (ms)', '<= 20'),
+    ('sim kill: still moving at the kill', 'all'),
+    ('sim kill: aborted', 'all'),
+    ('sim kill: last voltage 0 V', 'all'),
+    ('sim kill: max aborted status delay (ms)', '<= 50'),
+    ('SIGINT: exit 0, no traceback', 'all'),
+]
+
+
+def repetition(args, index: int) -> tuple[list, list[str]]:
+    """The figures of one fresh deployment, and the lines describing each move."""
+    log_dir = Path(tempfile.mkdtemp(prefix=f'bench_deployment_{index}_'))
+    with Deployment(args.domain, log_dir, joint_states_qos=args.joint_states_qos) as system:
+        system.start()
+        cpu = system.cpu(args.cpu_seconds)
+        moves = consecutive_moves(system, args.moves)
+        bystanders = bystander_kills(system, args.bystander_kills)
+        kills = sim_kills(system, args.sim_kills)
+        exits = interrupts(system)
+    errors = [m.tracking_error_deg for m in moves]
+    figures = [
+        cpu['sim'], cpu['controller'], cpu['planner'], sum(cpu[n] for n in system.nodes),
+        cpu['monitor'],
+        (sum(m.succeeded for m in moves), len(moves)),
+        worst(errors), statistics.median(errors) if errors else math.nan,
+        late_percent(moves),
+        worst(100.0 * m.late_fraction for m in moves if m.data['control_periods']),
+        worst(m.max_gap_ms for m in moves),
+        (sum(m.succeeded for m in bystanders), len(bystanders)),
+        worst(m.max_gap_ms for m in bystanders),
+        (sum(m.moving_at_action for m in kills), len(kills)),
+        (sum(m.aborted for m in kills), len(kills)),
+        (sum(m.last_voltage == 0.0 for m in kills), len(kills)),
+        worst(m.abort_delay_ms for m in kills),
+        (sum(e.clean for e in exits), len(exits)),
+    ]
+    lines = [f'  move      {m.line()}' for m in moves]
+    lines += [f'  bystander {m.line()}' for m in bystanders]
+    lines += [f'  sim kill  {m.line()}' for m in kills]
+    lines += [f'  SIGINT    {e.name:<10} exit {e.returncode} traceback {e.traceback} '
+              f'in {e.seconds:.2f} s' for e in exits]
+    lines.append(f'  logs in {log_dir}')
+    return figures, lines
+
+
+def cell(value) -> str:
+    if isinstance(value, tuple):
+        return f'{value[0]}/{value[1]}'
+    return f'{value:.3g}' if math.isfinite(value) else str(value)
+
+
+def spread(values: list) -> str:
+    if isinstance(values[0], tuple):
+        return f'{sum(v[0] for v in values)}/{sum(v[1] for v in values)}'
+    finite = [v for v in values if not math.isnan(v)]
+    if len(finite) < len(values):
+        return 'nan'
+    return f'{min(values):.3g} .. {max(values):.3g} (median {statistics.median(values):.3g})'
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--repeats', type=int, default=3, help='fresh deployments (default 3)')
+    parser.add_argument('--moves', type=int, default=10)
+    parser.add_argument('--bystander-kills', type=int, default=5)
+    parser.add_argument('--sim-kills', type=int, default=3)
+    parser.add_argument('--cpu-seconds', type=float, default=5.0)
+    parser.add_argument('--domain', type=int, default=140, help='ROS_DOMAIN_ID')
+    parser.add_argument('--joint-states-qos', choices=('reliable', 'best_effort'),
+                        default='reliable', help="the monitor's joint_states subscription "
+                        '(reliable = default QoS, as interface.md promises)')
+    parser.add_argument('--verbose', action='store_true', help='one line per move')
+    args = parser.parse_args()
+    for name in ('repeats', 'moves', 'bystander_kills', 'sim_kills'):
+        if getattr(args, name) < 1:
+            parser.error(f'--{name.replace("_", "-")} must be at least 1, '
+                         f'got {getattr(args, name)}')
+    load = os.getloadavg()
+    columns = []
+    for index in range(args.repeats):
+        figures, lines = repetition(args, index)
+        columns.append(figures)
+        if args.verbose:
+            print(f'repetition {index + 1}:\n' + '\n'.join(lines), flush=True)
+    width = max(len(label) for label, _ in ROWS)
+    print(f'{"figure":<{width}} {"target":>8} ' + ' '.join(f'{f"run {i + 1}":>9}'
+                                                          for i in range(args.repeats))
+          + '  spread')
+    for row, (label, target) in enumerate(ROWS):
+        values = [column[row] for column in columns]
+        print(f'{label:<{width}} {target:>8} ' + ' '.join(f'{cell(v):>9}' for v in values)
+              + f'  {spread(values)}')
+    print(f'{args.repeats} fresh deployments; monitor joint_states QoS {args.joint_states_qos}; '
+          f'load average {load[0]:.2f} before, {os.getloadavg()[0]:.2f} after '
+          f'({os.cpu_count()} cores, shared)')
+
+
+if __name__ == '__main__':
+    main()
