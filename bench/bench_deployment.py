@@ -18,34 +18,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
 
-from deployment import (Deployment, bystander_kills, consecutive_moves,  # noqa: E402
-                        interrupts, late_percent, sim_kills, worst)
-
-# (label, target as text); the figures of one repetition come in this order
-ROWS = [
-    ('idle CPU sim (cores)', ''),
-    ('idle CPU controller (cores)', ''),
-    ('idle CPU planner (cores)', ''),
-    ('idle CPU three nodes (cores)', '<= 0.25'),
-    ('idle CPU monitor (cores)', ''),
-    ('moves succeeded', 'all'),
-    ('max tracking error (deg)', '<= 0.05'),
-    ('median of per-move max error (deg)', ''),
-    ('late periods, all moves (%)', '<= 2'),
-    ('late periods, worst move (%)', ''),
-    ('max joint_states gap, moves (ms)', ''),
-    ('bystander kill: moves succeeded', 'all'),
-    ('bystander kill: max joint_states gap (ms)', '<= 20'),
-    ('sim kill: still moving at the kill', 'all'),
-    ('sim kill: aborted', 'all'),
-    ('sim kill: last voltage 0 V', 'all'),
-    ('sim kill: max aborted status delay (ms)', '<= 50'),
-    ('SIGINT: exit 0, no traceback', 'all'),
-]
+from deployment import (NODES, Deployment, bystander_kills,  # noqa: E402
+                        consecutive_moves, interrupts, late_percent, sim_kills, worst)
 
 
-def repetition(args, index: int) -> tuple[list, list[str]]:
-    """The figures of one fresh deployment, and the lines describing each move."""
+def repetition(args, index: int) -> tuple[list[tuple[str, str, object]], list[str]]:
+    """(figure, target, value) of one fresh deployment, and lines describing each move."""
     log_dir = Path(tempfile.mkdtemp(prefix=f'bench_deployment_{index}_'))
     with Deployment(args.domain, log_dir, joint_states_qos=args.joint_states_qos) as system:
         system.start()
@@ -56,20 +34,26 @@ def repetition(args, index: int) -> tuple[list, list[str]]:
         exits = interrupts(system)
     errors = [m.tracking_error_deg for m in moves]
     figures = [
-        cpu['sim'], cpu['controller'], cpu['planner'], sum(cpu[n] for n in system.nodes),
-        cpu['monitor'],
-        (sum(m.succeeded for m in moves), len(moves)),
-        worst(errors), statistics.median(errors) if errors else math.nan,
-        late_percent(moves),
-        worst(100.0 * m.late_fraction for m in moves if m.data['control_periods']),
-        worst(m.max_gap_ms for m in moves),
-        (sum(m.succeeded for m in bystanders), len(bystanders)),
-        worst(m.max_gap_ms for m in bystanders),
-        (sum(m.moving_at_action for m in kills), len(kills)),
-        (sum(m.aborted for m in kills), len(kills)),
-        (sum(m.last_voltage == 0.0 for m in kills), len(kills)),
-        worst(m.abort_delay_ms for m in kills),
-        (sum(e.clean for e in exits), len(exits)),
+        *[(f'idle CPU {name} (cores)', '', cpu[name]) for name in NODES],
+        ('idle CPU three nodes (cores)', '<= 0.25', sum(cpu[name] for name in NODES)),
+        ('idle CPU monitor (cores)', '', cpu['monitor']),
+        ('moves succeeded', 'all', count(m.succeeded for m in moves)),
+        ('max tracking error (deg)', '<= 0.05', worst(errors)),
+        ('median of per-move max error (deg)', '',
+         statistics.median(errors) if errors else math.nan),
+        ('late periods, all moves (%)', '<= 2', late_percent(moves)),
+        ('late periods, worst move (%)', '',
+         worst(100.0 * m.late_fraction for m in moves if m.data['control_periods'])),
+        ('max joint_states gap, moves (ms)', '', worst(m.max_gap_ms for m in moves)),
+        ('bystander kill: moves succeeded', 'all', count(m.succeeded for m in bystanders)),
+        ('bystander kill: max joint_states gap (ms)', '<= 20',
+         worst(m.max_gap_ms for m in bystanders)),
+        ('sim kill: still moving at the kill', 'all', count(m.moving_at_action for m in kills)),
+        ('sim kill: aborted', 'all', count(m.aborted for m in kills)),
+        ('sim kill: last voltage 0 V', 'all', count(m.last_voltage == 0.0 for m in kills)),
+        ('sim kill: max aborted status delay (ms)', '<= 50',
+         worst(m.abort_delay_ms for m in kills if m.moving_at_action)),
+        ('SIGINT: exit 0, no traceback', 'all', count(e.clean for e in exits)),
     ]
     lines = [f'  move      {m.line()}' for m in moves]
     lines += [f'  bystander {m.line()}' for m in bystanders]
@@ -78,6 +62,11 @@ def repetition(args, index: int) -> tuple[list, list[str]]:
               f'in {e.seconds:.2f} s' for e in exits]
     lines.append(f'  logs in {log_dir}')
     return figures, lines
+
+
+def count(flags) -> tuple[int, int]:
+    flags = list(flags)
+    return sum(flags), len(flags)
 
 
 def cell(value) -> str:
@@ -112,6 +101,8 @@ def main() -> None:
         if getattr(args, name) < 1:
             parser.error(f'--{name.replace("_", "-")} must be at least 1, '
                          f'got {getattr(args, name)}')
+    if not args.cpu_seconds > 0.0:
+        parser.error(f'--cpu-seconds must be above 0, got {args.cpu_seconds}')
     load = os.getloadavg()
     columns = []
     for index in range(args.repeats):
@@ -119,12 +110,13 @@ def main() -> None:
         columns.append(figures)
         if args.verbose:
             print(f'repetition {index + 1}:\n' + '\n'.join(lines), flush=True)
-    width = max(len(label) for label, _ in ROWS)
+    rows = list(zip(*columns))
+    width = max(len(row[0][0]) for row in rows)
     print(f'{"figure":<{width}} {"target":>8} ' + ' '.join(f'{f"run {i + 1}":>9}'
                                                           for i in range(args.repeats))
           + '  spread')
-    for row, (label, target) in enumerate(ROWS):
-        values = [column[row] for column in columns]
+    for row in rows:
+        (label, target, _), values = row[0], [value for _, _, value in row]
         print(f'{label:<{width}} {target:>8} ' + ' '.join(f'{cell(v):>9}' for v in values)
               + f'  {spread(values)}')
     print(f'{args.repeats} fresh deployments; monitor joint_states QoS {args.joint_states_qos}; '

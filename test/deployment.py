@@ -182,8 +182,8 @@ class Move:
                 f'late {d["late_periods"]:3d}/{d["control_periods"]:3d}  '
                 f'gap {self.max_gap_ms:7.1f} ms  |u|max {d["max_abs_voltage"]:6.2f} V  '
                 f'last {self.last_voltage:6.2f} V')
-        if self.action_time is not None:
-            text += f'  abort after {self.abort_delay_ms:7.1f} ms'
+        if self.action_time is not None and d['t_aborted'] is not None:
+            text += f'  aborted {self.abort_delay_ms:7.1f} ms after the kill/hold'
         if not self.succeeded:
             text += f'  ({d["status_message"] or d["response"]})'
         return text
@@ -226,6 +226,11 @@ class Deployment:
 
     # processes --------------------------------------------------------------------------
     def start_node(self, name: str) -> Process:
+        old = self.nodes.get(name)
+        if old is not None:
+            if old.alive():
+                raise RuntimeError(f'{name} (pid {old.pid}) is still running')
+            old.stop()
         args = [str(BIN / name)]
         if name == 'sim' and self.relayed:
             args += ['--ros-args', '-r', 'joint_states:=raw_joint_states']
@@ -280,8 +285,10 @@ class Deployment:
             process.stop()
 
     # measurements -----------------------------------------------------------------------
-    def cpu(self, seconds: float) -> dict[str, float]:
-        """Cores used by each node (and the monitor) over `seconds` of wall time."""
+    def cpu(self, seconds: float, quiet: float = 1.0) -> dict[str, float]:
+        """Cores used by each node (and the monitor) over `seconds` of wall time, after
+        `quiet` s in which start-up and discovery traffic die down."""
+        time.sleep(quiet)
         processes = {**self.nodes, 'monitor': self.monitor}
         before = {name: p.cpu_seconds() for name, p in processes.items()}
         started = time.monotonic()
@@ -340,7 +347,7 @@ def bystander_kills(deployment: Deployment, count: int) -> list[Move]:
     for _ in range(count):
         bystander = deployment.bystander()
         moves.append(deployment.move(during=lambda: bystander.signal(signal.SIGKILL)))
-        bystander.wait(10.0)
+        _kill(bystander)
     return moves
 
 
@@ -350,9 +357,16 @@ def sim_kills(deployment: Deployment, count: int) -> list[Move]:
     for _ in range(count):
         sim = deployment.nodes['sim']
         moves.append(deployment.move(during=lambda: sim.signal(signal.SIGKILL)))
-        sim.wait(10.0)
+        _kill(sim)
         deployment.restart_sim()
     return moves
+
+
+def _kill(process: Process) -> None:
+    """Make sure it is gone, also when the move ended before the harness could act."""
+    if process.alive():
+        process.signal(signal.SIGKILL)
+    process.wait(10.0)
 
 
 def interrupts(deployment: Deployment) -> list[NodeExit]:

@@ -34,8 +34,10 @@ from std_srvs.srv import Trigger
 JOINT_STATES = 'joint_states'
 VOLTAGE = 'cover/voltage_command'
 STATUS = 'cover/motion_status'
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# transient local to get the status on joining; depth 10 so that `moving` is not
+# overwritten by the terminal status before this process takes it
+STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 TERMINAL = ('succeeded', 'aborted')
 OPEN_SIDE_RAD = math.radians(60.0)  # toggle: above this the cover counts as open
@@ -83,7 +85,7 @@ class Monitor(Node):
                          for name in ('open', 'close')}
         self.create_subscription(JointState, JOINT_STATES, self._on_state, joint_states_qos)
         self.create_subscription(Float64, VOLTAGE, self._on_voltage, 10)
-        self.create_subscription(DiagnosticStatus, STATUS, self._on_status, LATCHED)
+        self.create_subscription(DiagnosticStatus, STATUS, self._on_status, STATUS_QOS)
 
     def _on_state(self, message: JointState) -> None:
         self.seen['joint_states'] += 1
@@ -177,7 +179,6 @@ def report(window: Window, name: str, response, requested: float, answered: floa
     aborted, _ = window.first(('aborted',))
     moving, _ = window.first(('moving',))
     status = status or {}
-    after_abort = [v for t, v in window.voltages if aborted is not None and t > aborted]
     return {
         'direction': name,
         'answered': response is not None,
@@ -200,7 +201,6 @@ def report(window: Window, name: str, response, requested: float, answered: floa
         'last_voltage': window.voltages[-1][1] if window.voltages else math.nan,
         'voltages_after_abort': [(t - aborted, v) for t, v in window.voltages
                                  if aborted is not None and t > aborted and v != 0.0],
-        'count_after_abort': len(after_abort),
     }
 
 
