@@ -301,7 +301,7 @@ class Deployment:
              delay: float = KILL_DELAY, settle: float = SETTLE,
              call_timeout: float = 20.0) -> Move:
         """One move; `during` (returning the monotonic time it acted) runs `delay` s after
-        the monitor sees the `moving` status."""
+        the monitor received the `moving` status."""
         self.monitor.send(cmd='move', direction=direction, end_timeout=END_TIMEOUT,
                           settle=settle, call_timeout=call_timeout)
         wait = call_timeout + END_TIMEOUT + settle + 30.0
@@ -310,7 +310,7 @@ class Deployment:
             event = self.monitor.expect('moving', 'result', timeout=wait)
             if event is not None and event['event'] == 'result':
                 return Move(event)
-            time.sleep(delay)
+            time.sleep(max(event['t'] + delay - time.monotonic(), 0.0) if event else delay)
             action_time = during()
         result = self.monitor.expect('result', timeout=wait)
         if result is None:
