@@ -4,7 +4,7 @@ fresh deployment and measures idle CPU, consecutive moves, bystander SIGKILLs, s
 and SIGINT to each node. Prints one table: targets, each repetition, the spread.
 
 Run: .venv/bin/python bench/bench_deployment.py [--repeats 3] [--moves 10] [--verbose]
-(ROS_DOMAIN_ID 140 by default, LOCALHOST discovery; about 60 s per repetition.)
+(ROS_DOMAIN_ID 140 by default, LOCALHOST discovery; about 75 s per repetition on this machine.)
 """
 from __future__ import annotations
 

@@ -33,6 +33,7 @@ KILL_DELAY = 0.08   # s after the `moving` status: near the peak velocity of the
 HOLD_DELAY = 0.05   # s after `moving`: the relay starts holding feedback
 SETTLE = 0.3        # s recorded after the terminal status (voltages after an abort)
 END_TIMEOUT = 3.0   # s from the planner's answer to a terminal status: 15x the move
+DISCOVERY_GRACE = 1.0  # s after the monitor is matched, for the nodes to match each other
 
 
 def _die_with_parent() -> None:
@@ -256,6 +257,7 @@ class Deployment:
         if not (ready and ready['up']):
             raise RuntimeError(f'deployment not up: {ready}; {self.dead()}')
         self.sees_joint_states = ready['joint_states'] > 0
+        time.sleep(DISCOVERY_GRACE)
         return ready
 
     def dead(self) -> dict[str, str]:
@@ -269,16 +271,16 @@ class Deployment:
             raise RuntimeError('bystander never received cover/voltage_command')
         return process
 
-    def restart_sim(self, timeout: float = 30.0, discovery: float = 1.0) -> None:
+    def restart_sim(self, timeout: float = 30.0) -> None:
         """A new sim after a kill; returns once the monitor has a sample from it and the
-        other nodes have had `discovery` s to match it too."""
+        other nodes have had DISCOVERY_GRACE to match it too."""
         self.start_node('sim')
         if self.sees_joint_states:
             self.monitor.send(cmd='fresh_state', timeout=timeout)
             self.monitor.expect('fresh_state', timeout=timeout + 10.0)
         else:  # a monitor that cannot match joint_states: give the sim time to start
             time.sleep(3.0)
-        time.sleep(discovery)
+        time.sleep(DISCOVERY_GRACE)
 
     def close(self) -> None:
         for process in [*self._others, *self.nodes.values()]:
