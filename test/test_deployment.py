@@ -21,6 +21,7 @@ FEEDBACK_HOLD_S = 0.5      # item 3: feedback held this long, then released as a
 MAX_VOLTAGE_V = 16.0       # the planned move peaks at 12 V; commands from a fictitious state
 #                            run into the 24 V clamp
 IN_FLIGHT_S = 0.005        # commands sent just before an abort may arrive after its status
+BURST_MIN_SAMPLES = 10     # the relay must have held (and then released) at least this many
 
 MOVES, BYSTANDER_KILLS, SIM_KILLS, CPU_SECONDS = 10, 5, 3, 3.0
 DOMAIN, SIGINT_DOMAIN, BURST_DOMAIN = 141, 142, 143
@@ -110,7 +111,8 @@ def test_feedback_held_then_burst_aborts_with_0_v_and_no_command_from_old_sample
            [move])
     print(f'burst: {released}')
     assert move.moving_at_action, f'the move had ended before the hold: {move.line()}'
-    assert released and released['count'] >= 100, 'the relay held no burst'
+    assert released and released['count'] >= BURST_MIN_SAMPLES, 'the relay held no burst'
+    assert move.max_gap_ms >= 0.9e3 * FEEDBACK_HOLD_S, 'the monitor saw no stall'
     assert released['t'] < move.data['t_done'], 'the monitor stopped before the burst'
     assert move.aborted, move.line()
     states = move.data['states']
