@@ -61,8 +61,8 @@ class Process:
         for line in self.popen.stdout:
             try:
                 self.events.put(json.loads(line))
-            except json.JSONDecodeError:
-                self._log.write(line)
+            except json.JSONDecodeError:  # not the protocol: kept as text, never expected
+                self.events.put({'event': 'text', 'line': line})
         self.events.put({'event': 'exit'})
 
     @property
