@@ -27,16 +27,18 @@ def repetition(args, index: int) -> tuple[list[tuple[str, str, object]], list[st
     log_dir = Path(tempfile.mkdtemp(prefix=f'bench_deployment_{index}_'))
     with Deployment(args.domain, log_dir, joint_states_qos=args.joint_states_qos) as system:
         system.start()
-        cpu = system.cpu(args.cpu_seconds)
+        idle = system.idle(args.cpu_seconds)
         moves = consecutive_moves(system, args.moves)
         bystanders = bystander_kills(system, args.bystander_kills)
         kills = sim_kills(system, args.sim_kills)
         exits = interrupts(system)
     errors = [m.tracking_error_deg for m in moves]
     figures = [
-        *[(f'idle CPU {name} (cores)', '', cpu[name]) for name in NODES],
-        ('idle CPU three nodes (cores)', '<= 0.25', sum(cpu[name] for name in NODES)),
-        ('idle CPU monitor (cores)', '', cpu['monitor']),
+        *[(f'idle CPU {name} (cores)', '', idle.cores[name]) for name in NODES],
+        ('idle CPU three nodes (cores)', '<= 0.25', idle.nodes_total),
+        ('idle CPU monitor (cores)', '', idle.cores['monitor']),
+        ('idle: joint_states at the monitor (Hz)', '1000', idle.joint_states_hz),
+        ('idle: voltages at the monitor (Hz)', '1000', idle.voltage_hz),
         ('moves succeeded', 'all', count(m.succeeded for m in moves)),
         ('max tracking error (deg)', '<= 0.05', worst(errors)),
         ('median of per-move max error (deg)', '',

@@ -202,6 +202,17 @@ class NodeExit:
         return self.returncode == 0 and not self.traceback
 
 
+@dataclass
+class Idle:
+    cores: dict[str, float]  # per process: the nodes and the monitor
+    joint_states_hz: float   # as the monitor received them
+    voltage_hz: float
+
+    @property
+    def nodes_total(self) -> float:
+        return sum(self.cores[name] for name in NODES)
+
+
 class Deployment:
     """The three nodes, the monitor and optional peers; a context manager that cleans up."""
 
@@ -287,17 +298,30 @@ class Deployment:
             process.stop()
 
     # measurements -----------------------------------------------------------------------
-    def cpu(self, seconds: float, quiet: float = 1.0) -> dict[str, float]:
+    def idle(self, seconds: float, quiet: float = 1.0) -> 'Idle':
         """Cores used by each node (and the monitor) over `seconds` of wall time, after
-        `quiet` s in which start-up and discovery traffic die down."""
+        `quiet` s in which start-up and discovery traffic die down, and the message rates
+        the monitor received meanwhile (a starved node uses less CPU: the rates show it)."""
         time.sleep(quiet)
         processes = {**self.nodes, 'monitor': self.monitor}
+        counted = self._counts()
         before = {name: p.cpu_seconds() for name, p in processes.items()}
         started = time.monotonic()
         time.sleep(seconds)
         after = {name: p.cpu_seconds() for name, p in processes.items()}
         wall = time.monotonic() - started
-        return {name: (after[name] - before[name]) / wall for name in processes}
+        counts = self._counts()
+        rates = {topic: (counts[topic] - counted[topic]) / (counts['t'] - counted['t'])
+                 for topic in ('joint_states', 'voltage')}
+        return Idle({name: (after[name] - before[name]) / wall for name in processes},
+                    rates['joint_states'], rates['voltage'])
+
+    def _counts(self) -> dict:
+        self.monitor.send(cmd='counts')
+        counts = self.monitor.expect('counts', timeout=10.0)
+        if counts is None:
+            raise RuntimeError('monitor did not report its counts')
+        return counts
 
     def move(self, direction: str = 'toggle', during: Optional[Callable[[], float]] = None,
              delay: float = KILL_DELAY, settle: float = SETTLE,

@@ -133,6 +133,10 @@ class MonitorProcess:
         self.spin_until(lambda: seen['joint_states'] > 0, joint_states_timeout)
         say(event='ready', up=bool(up), **seen)
 
+    def counts(self) -> None:
+        """Messages received so far, per topic."""
+        say(event='counts', t=time.monotonic(), **self.node.seen)
+
     def fresh_state(self, timeout: float) -> None:
         """Wait for a joint_states sample that arrives after this command."""
         count = self.node.seen['joint_states']

@@ -23,6 +23,7 @@ MAX_VOLTAGE_V = 16.0       # the planned move peaks at 12 V; commands from a fic
 IN_FLIGHT_S = 0.005        # commands sent just before an abort may arrive after its status
 BURST_MIN_SAMPLES = 10     # the relay must have held (and then released) at least this many
 
+MIN_RATE_HZ = 900.0        # sim and controller publish at 1 kHz by default
 MOVES, BYSTANDER_KILLS, SIM_KILLS, CPU_SECONDS = 10, 5, 3, 3.0
 DOMAIN, SIGINT_DOMAIN, BURST_DOMAIN = 141, 142, 143
 
@@ -47,11 +48,13 @@ def nodes_alive(system):
 
 def test_the_idle_nodes_use_little_cpu(system):
     nodes_alive(system)
-    cpu = system.cpu(CPU_SECONDS)
-    total = sum(cpu[name] for name in system.nodes)
-    print('\nidle CPU (cores): ' + ', '.join(f'{n} {c:.3f}' for n, c in cpu.items())
-          + f'; three nodes {total:.3f}')
-    assert total <= IDLE_CPU_CORES, cpu
+    idle = system.idle(CPU_SECONDS)
+    print('\nidle CPU (cores): ' + ', '.join(f'{n} {c:.3f}' for n, c in idle.cores.items())
+          + f'; three nodes {idle.nodes_total:.3f}; the monitor received joint_states at '
+          f'{idle.joint_states_hz:.0f} Hz, voltages at {idle.voltage_hz:.0f} Hz')
+    assert idle.nodes_total <= IDLE_CPU_CORES, idle
+    # measured while the nodes did their work, not while they starved
+    assert idle.joint_states_hz >= MIN_RATE_HZ and idle.voltage_hz >= MIN_RATE_HZ, idle
 
 
 def test_consecutive_moves_succeed_and_track_closely(system):
