@@ -325,7 +325,7 @@ class Deployment:
 
     def move(self, direction: str = 'toggle', during: Optional[Callable[[], float]] = None,
              delay: float = KILL_DELAY, settle: float = SETTLE,
-             call_timeout: float = 20.0) -> Move:
+             call_timeout: float = 10.0) -> Move:
         """One move; `during` (returning the monotonic time it acted) runs `delay` s after
         the monitor received the `moving` status."""
         self.monitor.send(cmd='move', direction=direction, end_timeout=END_TIMEOUT,

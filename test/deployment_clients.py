@@ -144,8 +144,9 @@ class MonitorProcess:
         say(event='fresh_state', ok=ok)
 
     def call(self, direction: str, timeout: float):
-        """(name, response): retries while the planner has no joint state yet or is
-        still ending the last motion; toggle picks the side the cover is not on."""
+        """(name, response): retries a refusal (no fresh joint state yet, the last motion
+        still ending) until `timeout`, as a user would; toggle picks the side the cover is
+        not on."""
         names = [direction]
         if direction == 'toggle':
             position = self.node.position
@@ -160,8 +161,7 @@ class MonitorProcess:
                 response = future.result()
                 if response.success or 'already at' not in response.message:
                     break
-            retry = 'no joint state' in response.message or 'still running' in response.message
-            if response.success or not retry or time.monotonic() > deadline:
+            if response.success or time.monotonic() > deadline:
                 return name, response
             self.spin_until(lambda: False, 0.2)
 

@@ -75,7 +75,7 @@ def test_a_bystander_killed_mid_motion_stalls_nothing(system):
     gap = worst(m.max_gap_ms for m in moves)
     print(f'max joint_states gap at the monitor {gap:.1f} ms')
     assert [m.data['state'] for m in moves] == ['succeeded'] * BYSTANDER_KILLS
-    assert all(m.moving_at_action for m in moves)
+    assert all(m.moving_at_action for m in moves), [m.data['states'] for m in moves]
     assert gap <= JOINT_STATES_GAP_MS  # NaN (no joint_states received) fails too
 
 
@@ -84,7 +84,8 @@ def test_the_sim_killed_mid_motion_aborts_promptly_with_0_v(system):
     moves = sim_kills(system, SIM_KILLS)
     report('sim SIGKILLed mid-motion', moves)
     for move in moves:
-        assert move.moving_at_action, f'the move had ended before the kill: {move.line()}'
+        assert move.moving_at_action, f'not moving at the kill: {move.line()}, ' \
+                                      f'states {move.data["states"]}'
         assert move.aborted, move.line()
         assert 0.0 <= move.abort_delay_ms <= ABORT_DELAY_MS, move.line()
         assert move.last_voltage == 0.0, move.line()
@@ -113,7 +114,7 @@ def test_feedback_held_then_burst_aborts_with_0_v_and_no_command_from_old_sample
     report(f'feedback held {FEEDBACK_HOLD_S} s {HOLD_DELAY} s into the move, then burst',
            [move])
     print(f'burst: {released}')
-    assert move.moving_at_action, f'the move had ended before the hold: {move.line()}'
+    assert move.moving_at_action, f'not moving at the hold: {move.line()} {move.data["states"]}'
     assert released and released['count'] >= BURST_MIN_SAMPLES, 'the relay held no burst'
     assert move.max_gap_ms >= 0.9e3 * FEEDBACK_HOLD_S, 'the monitor saw no stall'
     assert released['t'] < move.data['t_done'], 'the monitor stopped before the burst'
