@@ -17,13 +17,13 @@ TRACKING_ERROR_DEG = 0.1   # max over 10 consecutive moves (target 0.05)
 LATE_PERCENT = 5.0         # late control periods over those moves (target 2)
 JOINT_STATES_GAP_MS = 40.0  # max inter-arrival at the monitor, bystander killed (target 20)
 ABORT_DELAY_MS = 80.0      # kill (or feedback held) -> aborted status at the monitor (target 50)
+MIN_RATE_HZ = 900.0        # while idle CPU is measured (sim and controller publish at 1 kHz)
 FEEDBACK_HOLD_S = 0.5      # item 3: feedback held this long, then released as a burst
-MAX_VOLTAGE_V = 16.0       # the planned move peaks at 12 V; commands from a fictitious state
-#                            run into the 24 V clamp
+# |command| bound through the burst: the planned move peaks at 12 V, while a command from a
+# fictitious state (old samples taken as new, or predicted too far) runs into the 24 V clamp
+MAX_VOLTAGE_V = 16.0
 IN_FLIGHT_S = 0.005        # commands sent just before an abort may arrive after its status
 BURST_MIN_SAMPLES = 10     # the relay must have held (and then released) at least this many
-
-MIN_RATE_HZ = 900.0        # sim and controller publish at 1 kHz by default
 MOVES, BYSTANDER_KILLS, SIM_KILLS, CPU_SECONDS = 10, 5, 3, 3.0
 DOMAIN, SIGINT_DOMAIN, BURST_DOMAIN = 141, 142, 143
 
