@@ -8,7 +8,8 @@ Everything per period is pure-Python scalar arithmetic: this runs at 1 kHz in
 a Python process that shares two cores with the sim.
 
 States: idle -> moving -> succeeded | aborted. Each state change is queued as
-an event (level, message) that the node turns into a motion status.
+an event (level, message, status values at that moment) that the node turns
+into a motion status.
 """
 from __future__ import annotations
 
@@ -97,7 +98,8 @@ class ControlLaw:
         self.motion: Optional[Motion] = None
         self.feedback_sample: Optional[Feedback] = None
         self.command = 0.0
-        self.events: list[tuple[str, str]] = []
+        self.events: list[tuple[str, str, dict]] = []
+        self._late = False  # this period started more than 1.5 periods after the last
         self._hold: Optional[float] = None  # position held after success
         self._ticked: Optional[int] = None
         self._sent: deque[tuple[int, float]] = deque(maxlen=SENT_HISTORY)
@@ -163,15 +165,14 @@ class ControlLaw:
         if self.state != MOVING:
             self.state = ABORTED
             self._hold = None
-        self.events.append((ERROR, f'trajectory refused: {reason}'))
+        self.events.append((ERROR, f'trajectory refused: {reason}', self.status_values()))
 
     # the control period -----------------------------------------------------------------
     def tick(self, now: int) -> float:
         """The voltage for the period that starts now (ns)."""
         period = self.settings.period
         elapsed = (now - self._ticked) * NS if self._ticked is not None else period
-        if self.realtime and self.state == MOVING and elapsed > 1.5 * period:
-            self.motion.late_periods += 1
+        self._late = self.realtime and elapsed > 1.5 * period
         if elapsed < 0.5 * period:
             # a timer catching up after a late period: eq. 29's derivative over so short
             # a step would amplify noise, so repeat the last command instead
@@ -207,6 +208,7 @@ class ControlLaw:
         points = motion.points
         t = (now - motion.start) * NS
         motion.periods += 1
+        motion.late_periods += self._late
         reference, reference_velocity, _ = points.state_at(t)
         error = reference - position
         if abs(error) > settings.path_tolerance and t <= points.duration:
@@ -267,9 +269,9 @@ class ControlLaw:
 
     def _set(self, state: str, level: str, message: str) -> None:
         self.state = state
-        self.events.append((level, message))
+        self.events.append((level, message, self.status_values()))
 
-    def take_events(self) -> list[tuple[str, str]]:
+    def take_events(self) -> list[tuple[str, str, dict]]:
         """The state changes since the last call, oldest first."""
         events, self.events = self.events, []
         return events

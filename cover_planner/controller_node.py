@@ -88,7 +88,7 @@ class Controller(Node):
             callback_group=Polled())
         self.create_subscription(JointTrajectory, messages.TRAJECTORY_TOPIC,
                                  self._on_trajectory, messages.LATCHED)
-        self._publish_status(OK, 'waiting for a trajectory')
+        self._publish_status(OK, 'waiting for a trajectory', self._law.status_values())
         # also warms rclpy's logging, whose first call per process scans every module
         # (inspect.getmodule): tens of ms that must not land inside the first motion
         values = self.settings.values
@@ -174,17 +174,15 @@ class Controller(Node):
         self._report(events)
 
     # status -----------------------------------------------------------------------------
-    def _report(self, events: list[tuple[str, str]]) -> None:
-        for level, text in events:
+    def _report(self, events: list[tuple[str, str, dict]]) -> None:
+        for level, text, values in events:
             if level == OK:
                 self.get_logger().info(text)
             else:
                 self.get_logger().error(text)
-            self._publish_status(level, text)
+            self._publish_status(level, text, values)
 
-    def _publish_status(self, level: str, text: str) -> None:
-        with self._lock:
-            values = self._law.status_values()
+    def _publish_status(self, level: str, text: str, values: dict) -> None:
         self._status.publish(messages.status_message(LEVELS[level], self.get_name(), text, values))
 
 

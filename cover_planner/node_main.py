@@ -2,11 +2,13 @@
 and a warning that is said once."""
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy._rclpy_pybind11 import RCLError
+from rclpy.signals import SignalHandlerOptions
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
 
@@ -26,37 +28,34 @@ class WarnOnce:
 #: how long a Python thread may hold the GIL while another waits for it (default 5 ms):
 #: a control period is 1 ms, so the control thread must not wait behind a callback
 SWITCH_INTERVAL = 1e-4
-#: longest wait of the main loop between checks that the node is still to run (s)
+#: longest wait of the main loop between checks of the stop flag (s): the latency of Ctrl-C
 SPIN_TIMEOUT = 0.2
 
 
 def run(node_class, args=None) -> None:
     """init, spin, shut down; SIGINT or SIGTERM end it with exit status 0."""
     sys.setswitchinterval(SWITCH_INTERVAL)
-    rclpy.init(args=args)
+    # SIGINT and SIGTERM only set a flag that the main loop reads between bounded waits:
+    # a KeyboardInterrupt raised inside rclpy's C++ calls (a take, a publish) would
+    # surface as an unrelated RuntimeError with a traceback
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
     node = None
     try:
         node = node_class()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        # a bounded wait, so that a signal that shut the context down (or raised
-        # KeyboardInterrupt) ends the loop even if it did not wake the executor
-        while rclpy.ok():
+        while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        pass  # a signal before the handlers were set, or the context shut down elsewhere
     except (ValueError, InvalidParameterTypeException, InvalidParameterValueException) as error:
         # a bad parameter file or override: say which value, no traceback
         sys.stderr.write(f'{node_class.__name__.lower()}: refused to start: {error}\n')
         sys.exit(2)
-    except Exception:
-        if rclpy.ok():
-            raise
-        # SIGTERM shut the context down while the executor was waiting: a clean stop
     finally:
         if node is not None:
             node.destroy_node()
-        try:
-            rclpy.try_shutdown()
-        except RCLError:
-            pass  # a signal shut the context down between try_shutdown's check and its call
+        rclpy.try_shutdown()
