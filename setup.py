@@ -27,6 +27,7 @@ setup(
             'controller = cover_planner.controller_node:main',
             'sim = cover_sim.sim_node:main',
             'cover-demo = cover_sim.demo:main',
+            'cover-system = cover_sim.system_node:main',
         ],
     },
 )

@@ -32,8 +32,9 @@ SWITCH_INTERVAL = 1e-4
 SPIN_TIMEOUT = 0.2
 
 
-def run(node_class, args=None) -> None:
-    """init, spin, shut down; SIGINT or SIGTERM end it with exit status 0."""
+def run(node_class, args=None, *more_classes) -> None:
+    """init, spin, shut down; SIGINT or SIGTERM end it with exit status 0. Several node
+    classes share one process and one executor (as a component container would)."""
     sys.setswitchinterval(SWITCH_INTERVAL)
     # SIGINT and SIGTERM only set a flag that the main loop reads between bounded waits:
     # a KeyboardInterrupt raised inside rclpy's C++ calls (a take, a publish) would
@@ -42,20 +43,26 @@ def run(node_class, args=None) -> None:
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
-    node = None
+    nodes = []
     try:
-        node = node_class()
         executor = SingleThreadedExecutor()
-        executor.add_node(node)
+        for make in (node_class, *more_classes):
+            nodes.append(_start(make))
+            executor.add_node(nodes[-1])
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass  # a signal before the handlers were set, or the context shut down elsewhere
-    except (ValueError, InvalidParameterTypeException, InvalidParameterValueException) as error:
-        # a bad parameter file or override: say which value, no traceback
-        sys.stderr.write(f'{node_class.__name__.lower()}: refused to start: {error}\n')
-        sys.exit(2)
     finally:
-        if node is not None:
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _start(node_class):
+    """The node, or exit status 2 and one line naming a bad parameter (no traceback)."""
+    try:
+        return node_class()
+    except (ValueError, InvalidParameterTypeException, InvalidParameterValueException) as error:
+        sys.stderr.write(f'{node_class.__name__.lower()}: refused to start: {error}\n')
+        sys.exit(2)
