@@ -2,7 +2,7 @@
 
 Three roles as separate processes: a publisher (1 kHz timer on a SingleThreadedExecutor, the
 way the sim and controller publish), a monitor that subscribes and logs inter-arrival gaps,
-and a bystander that subscribes and is SIGKILLed, --kills times. The publisher also logs how
+and bystanders that subscribe and are SIGKILLed, --kills times. The publisher also logs how
 long each publish() call took, the gap between its timer callbacks, and the gap of a
 pure-Python thread that only sleeps 1 ms (it stalls only if something holds the GIL).
 Prints, per kill, the largest gap of each kind in the window after the kill, then a summary.
@@ -10,8 +10,8 @@ Prints, per kill, the largest gap of each kind in the window after the kill, the
 What it shows (Fast DDS 2.14.5, rmw_fastrtps 8.4.3): when the bystander dies while its
 shared-memory listener holds the interprocess mutex of its own port, every write to it waits
 in pthread_mutex_timedlock for boost.interprocess's 1 s lock timeout, in publish(), with the
-GIL held, so the whole publishing process stops for 1 s. --fix loopback_udp (a participant
-without shared memory) removes it. --dump DIR saves py-spy and gdb stacks of the publisher
+GIL held, so the whole publishing process stops for 1 s. --fix loopback_udp (the nodes' fix,
+cover_planner.dds_transport: a participant without shared memory) removes it. --dump DIR saves py-spy and gdb stacks of the publisher
 whenever the monitor sees no message for 0.15 s (py-spy and gdb must be on PATH).
 
 Run: .venv/bin/python bench/stall_repro.py [--kills 30] [--domain 150] [--fix loopback_udp]
@@ -27,11 +27,12 @@ import select
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+from cover_planner.dds_transport import participant_environment  # noqa: E402
 
 TOPIC = 'stall_repro'
 THRESHOLD_S = 0.005  # gaps and publish() calls longer than this are logged
@@ -78,51 +79,12 @@ def gil_probe() -> None:
         last = now
 
 
-# A participant whose only transport is UDP on the loopback interface: no shared memory, and
-# discovery by unicast to 127.0.0.1 only, as ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST does.
-LOOPBACK_UDP_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <transport_descriptors>
-    <transport_descriptor>
-      <transport_id>loopback_udp</transport_id>
-      <type>UDPv4</type>
-      <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
-    </transport_descriptor>
-  </transport_descriptors>
-  <participant profile_name="loopback_udp" is_default_profile="true">
-    <rtps>
-      <builtin>
-        <metatrafficUnicastLocatorList>
-          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
-        </metatrafficUnicastLocatorList>
-        <initialPeersList>
-          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
-        </initialPeersList>
-      </builtin>
-      <userTransports><transport_id>loopback_udp</transport_id></userTransports>
-      <useBuiltinTransports>false</useBuiltinTransports>
-    </rtps>
-  </participant>
-</profiles>
-"""
-
-
-def loopback_udp_environment() -> dict:
-    """Environment for LOOPBACK_UDP_PROFILE. rmw_fastrtps 8.4 adds its own shared-memory and
-    UDP transports under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, over any profile, so the
-    profile carries the localhost-only discovery itself and the range is left to it (SUBNET)."""
-    profile = os.path.join(tempfile.mkdtemp(prefix='stall_repro_'), 'loopback_udp.xml')
-    with open(profile, 'w') as out:
-        out.write(LOOPBACK_UDP_PROFILE)
-    return {'FASTRTPS_DEFAULT_PROFILES_FILE': profile, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}
-
-
-PUBLISHER_FIXES = {  # what the publishing process sets for itself before rclpy.init()
+PUBLISHER_FIXES = {  # what a process sets for itself before rclpy.init()
     'none': dict,
     # ineffective under LOCALHOST: rmw_fastrtps still adds shared memory
     'builtin_udp': lambda: {'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'},
     'async': lambda: {'RMW_FASTRTPS_PUBLICATION_MODE': 'ASYNCHRONOUS'},
-    'loopback_udp': loopback_udp_environment,
+    'loopback_udp': lambda: participant_environment(os.environ),  # the nodes' fix
 }
 
 
@@ -175,6 +137,8 @@ def watch_stalls(last: list, publisher_pid: int, directory: str) -> None:
 
 
 def run_subscriber(args, role: str) -> None:
+    if role == 'monitor' and args.fix_monitor:
+        os.environ.update(PUBLISHER_FIXES[args.fix]())
     import rclpy
     from rclpy.executors import ExternalShutdownException
     rclpy.init()
@@ -201,8 +165,11 @@ def run_subscriber(args, role: str) -> None:
 
 def spawn(args, role: str, qos: str, publisher_pid: int = 0) -> subprocess.Popen:
     command = [sys.executable, __file__, '--role', role, '--qos', qos, '--depth', str(args.depth),
-               '--type', args.type, '--fix', args.fix,
-               '--publisher-pid', str(publisher_pid)] + (['--dump', args.dump] if args.dump else [])
+               '--type', args.type, '--fix', args.fix, '--publisher-pid', str(publisher_pid)]
+    if args.fix_monitor:
+        command.append('--fix-monitor')
+    if args.dump:
+        command += ['--dump', args.dump]
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain))
     return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, text=True)
 
@@ -229,17 +196,19 @@ def wait_ready(process: subprocess.Popen, timeout: float) -> bool:
 
 
 def kill_bystanders(args) -> list[float]:
-    """Start and SIGKILL a bystander --kills times; the monotonic kill instants."""
+    """Start --bystanders bystanders and SIGKILL them together, --kills times; the kill instants."""
     kills = []
     for index in range(args.kills):
-        bystander = spawn(args, 'bystander', args.bystander_qos)
-        ready = wait_ready(bystander, 15.0)
+        bystanders = [spawn(args, 'bystander', args.bystander_qos) for _ in range(args.bystanders)]
+        ready = all([wait_ready(bystander, 20.0) for bystander in bystanders])
         time.sleep(random.uniform(0.1, 0.4))
         if ready:
             kills.append(time.monotonic())
-        bystander.send_signal(signal.SIGKILL)
-        bystander.wait()
-        print(f'kill {index}: ' + ('done' if ready else 'skipped, bystander received nothing'),
+        for bystander in bystanders:
+            bystander.send_signal(signal.SIGKILL)
+        for bystander in bystanders:
+            bystander.wait()
+        print(f'kill {index}: ' + ('done' if ready else 'skipped, a bystander received nothing'),
               file=sys.stderr, flush=True)
         time.sleep(args.window)
     return kills
@@ -293,6 +262,7 @@ def main() -> None:
     parser.add_argument('--role', choices=('driver', 'publisher', 'monitor', 'bystander'),
                         default='driver')
     parser.add_argument('--kills', type=int, default=30)
+    parser.add_argument('--bystanders', type=int, default=1, help='killed together each time')
     parser.add_argument('--window', type=float, default=1.5, help='s watched after each kill')
     parser.add_argument('--settle', type=float, default=3.0, help='s before the first kill')
     parser.add_argument('--domain', type=int, default=150)
@@ -304,6 +274,8 @@ def main() -> None:
     parser.add_argument('--type', choices=('float64', 'joint_state'), default='joint_state')
     parser.add_argument('--fix', choices=tuple(PUBLISHER_FIXES), default='none',
                         help='environment the publisher sets for itself before rclpy.init()')
+    parser.add_argument('--fix-monitor', action='store_true',
+                        help='the monitor applies --fix too (as a fixed controller would)')
     parser.add_argument('--dump', metavar='DIR',
                         help='on a stall seen by the monitor, dump the publisher\'s stacks into DIR')
     parser.add_argument('--publisher-pid', type=int, default=0, help=argparse.SUPPRESS)
