@@ -254,6 +254,9 @@ def drive(args) -> None:
             process.kill()
     for reader in readers:
         reader.join(timeout=2.0)
+    if args.log:
+        with open(args.log, 'w') as out:
+            json.dump({'kills': kills, 'events': events}, out)
     report(events, kills, args.window)
 
 
@@ -278,6 +281,7 @@ def main() -> None:
                         help='the monitor applies --fix too (as a fixed controller would)')
     parser.add_argument('--dump', metavar='DIR',
                         help='on a stall seen by the monitor, dump the publisher\'s stacks into DIR')
+    parser.add_argument('--log', metavar='FILE', help='write kill instants and events (JSON)')
     parser.add_argument('--publisher-pid', type=int, default=0, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.role == 'driver':

@@ -17,7 +17,9 @@ def test_localhost_gets_the_loopback_udp_profile_and_hands_it_the_range():
 
 
 def test_deprecated_localhost_only_counts_as_localhost():
-    assert 'FASTRTPS_DEFAULT_PROFILES_FILE' in participant_environment({'ROS_LOCALHOST_ONLY': '1'})
+    environment = participant_environment({'ROS_LOCALHOST_ONLY': '1'})
+    assert 'FASTRTPS_DEFAULT_PROFILES_FILE' in environment
+    assert environment['ROS_LOCALHOST_ONLY'] == '0'
 
 
 @pytest.mark.parametrize('environ', [{}, {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'},
