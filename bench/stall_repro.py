@@ -241,7 +241,7 @@ def report(events: list, kills: list[float], window: float) -> None:
 def drive(args) -> None:
     events: list = []
     publisher = spawn(args, 'publisher', args.qos)
-    monitor = spawn(args, 'monitor', args.qos, publisher.pid)
+    monitor = spawn(args, 'monitor', args.monitor_qos or args.qos, publisher.pid)
     readers = [collect(publisher, events), collect(monitor, events)]
     time.sleep(args.settle)
     kills = kill_bystanders(args)
@@ -271,6 +271,9 @@ def main() -> None:
     parser.add_argument('--domain', type=int, default=150)
     parser.add_argument('--qos', choices=('reliable', 'best_effort'), default='reliable',
                         help='publisher and monitor reliability')
+    parser.add_argument('--monitor-qos', choices=('reliable', 'best_effort'),
+                        help='monitor reliability, if not --qos (a best-effort reader of a '
+                             'reliable writer, as the controller may read joint_states)')
     parser.add_argument('--bystander-qos', choices=('reliable', 'best_effort'),
                         default='reliable')
     parser.add_argument('--depth', type=int, default=1)
