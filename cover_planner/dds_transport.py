@@ -22,6 +22,8 @@ LOOPBACK_UDP_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
       <transport_id>loopback_udp</transport_id>
       <type>UDPv4</type>
       <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
+      <!-- as rmw_fastrtps does under LOCALHOST: discover up to 32 processes on this host -->
+      <maxInitialPeersRange>32</maxInitialPeersRange>
     </transport_descriptor>
   </transport_descriptors>
   <participant profile_name="loopback_udp" is_default_profile="true">

@@ -2,14 +2,17 @@
 and a warning that is said once."""
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.signals import SignalHandlerOptions
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.signals import SignalHandlerOptions
+
+from cover_planner.dds_transport import participant_environment
 
 
 class WarnOnce:
@@ -39,6 +42,9 @@ def run(node_class, args=None, *more_classes) -> None:
     # SIGINT and SIGTERM only set a flag that the main loop reads between bounded waits:
     # a KeyboardInterrupt raised inside rclpy's C++ calls (a take, a publish) would
     # surface as an unrelated RuntimeError with a traceback
+    # no Fast DDS shared memory: a peer SIGKILLed while holding its port's lock stalls
+    # every writer to it for 1 s, GIL held (dds_transport.py)
+    os.environ.update(participant_environment(os.environ))
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):

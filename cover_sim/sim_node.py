@@ -89,8 +89,10 @@ class Sim(Node):
             self.create_timer(self.settings['step_timeout'], self._on_step_timeout,
                               clock=self._wall)
         else:
+            # best effort in realtime: the newest command matters, and a reliable reader's
+            # repair traffic would only delay it
             self._commands = self.create_subscription(Float64, messages.VOLTAGE_TOPIC, ignore,
-                                                      messages.NEWEST, callback_group=Polled())
+                                                      messages.FRESHEST, callback_group=Polled())
         self._publish()
         # also warms rclpy's logging (its first call scans every module: tens of ms)
         self.get_logger().info(f'ready: {self._mode} time, {self.settings["rate_hz"]:g} Hz')
