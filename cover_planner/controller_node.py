@@ -25,7 +25,7 @@ from cover_planner.motor import MotorParameters
 from cover_planner.node_main import WarnOnce, run
 from cover_planner.node_params import Param, Settings
 from cover_planner.pid import PidGains
-from cover_planner.polling import Deadlines, Polled, ignore, take_all
+from cover_planner.polling import Polled, ignore, run_periodically, take_all
 
 DEFAULT_GAINS = PidGains()
 
@@ -120,20 +120,8 @@ class Controller(Node):
     # the control period -----------------------------------------------------------------
     def _run(self) -> None:
         """Realtime: one tick per period boundary of the monotonic clock."""
-        deadlines = Deadlines(round(self._law.settings.period * 1e9))
-        while not self._stop.is_set() and self.context.ok():
-            remaining = deadlines.remaining()
-            if remaining > 0:
-                self._stop.wait(remaining * 1e-9)
-                continue
-            deadlines.period_ns = round(self._law.settings.period * 1e9)
-            deadlines.advance()
-            try:
-                self._tick()
-            except Exception:  # noqa: BLE001 - only shutting down ends the loop quietly
-                if self._stop.is_set() or not self.context.ok():
-                    return
-                raise
+        run_periodically(lambda: round(self._law.settings.period * 1e9), self._tick, self._stop,
+                         self.context)
 
     def _tick(self) -> None:
         with self._lock:

@@ -79,9 +79,13 @@ def participant_environment(environ: Mapping[str, str]) -> dict[str, str]:
         return {}
     scope = discovery_range(environ)
     if scope == 'LOCALHOST':
-        # the deprecated ROS_LOCALHOST_ONLY=1 would put LOCALHOST (and shared memory) back
-        return {'FASTRTPS_DEFAULT_PROFILES_FILE': loopback_udp_profile(),
-                'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_LOCALHOST_ONLY': '0'}
+        chosen = {'FASTRTPS_DEFAULT_PROFILES_FILE': loopback_udp_profile(),
+                  'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}
+        if 'ROS_LOCALHOST_ONLY' in environ:
+            # the deprecated ROS_LOCALHOST_ONLY=1 would put LOCALHOST (and shared memory)
+            # back; rcl warns whenever it is set at all, so it is not added otherwise
+            chosen['ROS_LOCALHOST_ONLY'] = '0'
+        return chosen
     if scope in ('SUBNET', 'SYSTEM_DEFAULT'):
         return {'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
     return {}

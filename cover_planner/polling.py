@@ -1,19 +1,20 @@
 """Subscriptions that a node's own loop reads, instead of an executor callback per message.
 
 At 1 kHz, an executor's wake-up, wait-set rebuild and callback dispatch per
-message cost more than the control law itself. A subscription in the Polled
-callback group is never put in an executor's wait set (rclpy's executors
-skip entities whose group cannot execute); the node takes its messages when
-it needs them: every control period, or when a request comes.
+message cost more than the control law itself (an rcl wait alone costs about
+0.1 ms here). A subscription in the Polled callback group is never put in an
+executor's wait set (rclpy's executors skip entities whose group cannot
+execute); the node takes its messages when it needs them: every period of a
+loop that sleeps until its next deadline, or when a request comes.
 """
 from __future__ import annotations
 
+import threading
 import time
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 from rclpy.callback_groups import CallbackGroup
 from rclpy.context import Context
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.subscription import Subscription
 
 
@@ -44,21 +45,6 @@ def take_all(subscription: Subscription) -> Iterator[tuple[Any, dict]]:
         yield taken
 
 
-class Waiter:
-    """Blocks until a polled subscription has a message or a timeout passes (the GIL is
-    released while waiting)."""
-
-    def __init__(self, subscription: Subscription, context: Context) -> None:
-        self._subscription = subscription
-        self._wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, context.handle)
-
-    def wait(self, timeout_ns: int) -> None:
-        wait_set = self._wait_set
-        wait_set.clear_entities()
-        wait_set.add_subscription(self._subscription.handle)
-        wait_set.wait(max(int(timeout_ns), 0))
-
-
 class Deadlines:
     """Period boundaries on the monotonic clock (ns). A loop that falls more than a period
     behind skips the boundaries it missed instead of running them back to back."""
@@ -76,3 +62,26 @@ class Deadlines:
         now = time.monotonic_ns()
         if self.next <= now:
             self.next = now + self.period_ns
+
+
+def run_periodically(period_ns: Callable[[], int], tick: Callable[[], None],
+                     stop: threading.Event, context: Context) -> None:
+    """Call tick() at every period boundary until stop is set or the context shuts down.
+
+    An exception while shutting down (a publisher whose context has gone) ends
+    the loop quietly; any other is raised.
+    """
+    deadlines = Deadlines(period_ns())
+    while not stop.is_set() and context.ok():
+        remaining = deadlines.remaining()
+        if remaining > 0:
+            stop.wait(remaining * 1e-9)
+            continue
+        deadlines.period_ns = period_ns()
+        deadlines.advance()
+        try:
+            tick()
+        except Exception:  # noqa: BLE001 - see the docstring
+            if stop.is_set() or not context.ok():
+                return
+            raise

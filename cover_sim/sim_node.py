@@ -1,11 +1,10 @@
 """sim: the motor of eq. 23-26 as a node, integrated exactly (zero-order hold), publishing
 joint_states.
 
-realtime mode runs on a thread of its own: it sleeps until the next period
-boundary or the next command, whichever comes first (commands are polled
-from their queue, no executor callback per message), integrates exactly the
-time that passed and publishes the state stamped with the one clock reading
-it was integrated to. simulated mode owns /clock: it publishes the state at
+realtime mode runs on a thread of its own that sleeps until the next period
+boundary; there it takes the commands that arrived (no executor callback per
+message), applies each from the instant DDS received it, integrates exactly
+up to one clock reading and publishes the state stamped with that reading. simulated mode owns /clock: it publishes the state at
 t_k, waits until the controller's command for that step arrives (or
 step_timeout of wall time passes), then steps to t_k+1, so the closed loop is
 deterministic and runs as fast as the machine allows.
@@ -29,7 +28,7 @@ from cover_planner.motor import MotorParameters
 from cover_planner.node_main import WarnOnce, run
 from cover_planner.node_params import Param, Settings
 from cover_planner.plant import Plant
-from cover_planner.polling import Deadlines, Polled, Waiter, ignore, take_all
+from cover_planner.polling import Polled, ignore, run_periodically, take_all
 from cover_planner.vibration import DEFAULT_DAMPING, DEFAULT_LEVER, Mode
 from cover_sim.drive import Drive
 
@@ -128,30 +127,17 @@ class Sim(Node):
 
     # realtime ---------------------------------------------------------------------------
     def _run(self) -> None:
-        """Sleep until the next period boundary or command; integrate; publish."""
-        deadlines = Deadlines(self._period_ns)
-        waiter = Waiter(self._commands, self.context)
-        while not self._stop.is_set() and self.context.ok():
-            try:
-                remaining = deadlines.remaining()
-                if remaining > 0:
-                    waiter.wait(remaining)
-                    self._take_commands()
-                    continue
-                deadlines.period_ns = self._period_ns
-                deadlines.advance()
-                with self._lock:
-                    self._say(self._drive.advance_to(self.get_clock().now().nanoseconds))
-                self._publish()
-            except Exception:  # noqa: BLE001 - only shutting down ends the loop quietly
-                if self._stop.is_set() or not self.context.ok():
-                    return
-                raise
+        run_periodically(lambda: self._period_ns, self._step_realtime, self._stop, self.context)
 
-    def _take_commands(self) -> None:
-        for message, _ in take_all(self._commands):
+    def _step_realtime(self) -> None:
+        """Each command acts from the instant DDS received it (as a drive would switch on
+        arrival); then the state is integrated to the one clock reading it is stamped with."""
+        for message, info in take_all(self._commands):
             with self._lock:
-                self._say(self._drive.command(message.data, self.get_clock().now().nanoseconds))
+                self._say(self._drive.command(message.data, info['received_timestamp']))
+        with self._lock:
+            self._say(self._drive.advance_to(self.get_clock().now().nanoseconds))
+        self._publish()
 
     # simulated --------------------------------------------------------------------------
     def _on_command(self, message: Float64) -> None:
