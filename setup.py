@@ -27,6 +27,8 @@ setup(
             'controller = cover_planner.controller_node:main',
             'sim = cover_sim.sim_node:main',
             'cover-demo = cover_sim.demo:main',
+            'cover-record = cover_planner.record_node:main',
+            'cover-identify = cover_planner.identify_cli:main',
         ],
     },
 )
