@@ -60,3 +60,20 @@ def plot_tracking(path: str, time: np.ndarray, planned: np.ndarray, measured: np
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
+
+
+def plot_identification(path: str, t: np.ndarray, measured: np.ndarray, fitted: np.ndarray,
+                        motion: tuple[float, float], title: str) -> None:
+    """Measured against fitted tip deflection (um), the move shaded."""
+    figure, axis = plt.subplots(figsize=(8.0, 4.0))
+    axis.axvspan(*motion, color='0.9', label='move')
+    axis.plot(t, measured * 1e6, '.', markersize=2, label='measured')
+    axis.plot(t, fitted * 1e6, '-', linewidth=1, label='fitted')
+    axis.set_xlabel('t / s')
+    axis.set_ylabel('tip deflection / um')
+    axis.set_title(title, fontsize=9)
+    axis.grid(True, alpha=0.3)
+    axis.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
