@@ -37,6 +37,8 @@ FOURTH_ORDER = np.array([-1.0, 16.0, -30.0, 16.0, -1.0]) / 12.0
 GRID_STEP = 0.0025
 GRID_DAMPING = (0.005, 0.02, 0.08)
 LOWEST_HZ = 1.0
+#: the free decay alone decides wn and zeta when it gives zeta to this relative sigma
+FREE_DECAY_TRUST = 0.05
 
 
 class IdentificationError(ValueError):
@@ -134,15 +136,16 @@ def motion_span(record: Record) -> tuple[int, int]:
     return int(away_start[0]), int(away_final[-1])
 
 
-def excitation(record: Record, first: int, last: int) -> np.ndarray:
+def excitation(record: Record, first: int, last: int) -> tuple[np.ndarray, int]:
     """theta'' (rad/s^2) at the samples by the fourth-order central difference within the
-    move (padded), zero at rest, where a difference would be noise only."""
+    move (padded), zero at rest, where a difference would be noise only; and the index of
+    the first sample at rest after it."""
     acceleration = np.zeros_like(record.position)
     pad = max(3, int(MOTION_PAD * (last - first)))
     begin, end = max(first - pad, 2), min(last + pad, record.time.size - 3)
     window = np.lib.stride_tricks.sliding_window_view(record.position[begin - 2:end + 3], 5)
     acceleration[begin:end + 1] = window @ FOURTH_ORDER / record.period ** 2
-    return acceleration
+    return acceleration, end + 1
 
 
 def unit_response(acceleration: np.ndarray, period: float, natural: float,
@@ -150,44 +153,72 @@ def unit_response(acceleration: np.ndarray, period: float, natural: float,
     """Deflection per metre of lever at the samples: -integral g(s) theta''(t - s) ds with
     g = exp(-sigma s) sin(wd s) / wd, by the trapezoid rule on the sampled g (a recursion)
     plus its Euler-Maclaurin term T^2/12 g'(0) theta''(t), so the error is O(T^4)."""
-    sigma = damping * natural
-    damped = natural * math.sqrt(1.0 - damping * damping)
-    decay = math.exp(-sigma * period)
-    phase = damped * period
+    sigma, damped = damping * natural, natural * math.sqrt(1.0 - damping * damping)
+    decay, phase = math.exp(-sigma * period), damped * period
     numerator = [0.0, -period * decay * math.sin(phase) / damped]
     trapezoid = lfilter(numerator, [1.0, -2.0 * decay * math.cos(phase), decay * decay],
                         acceleration)
     return trapezoid - (period * period / 12.0) * acceleration
 
 
-def _linear_fit(response: np.ndarray, deflection: np.ndarray) -> tuple[tuple[float, float],
-                                                                        float]:
-    """(lever, offset) and the sum of squared residuals of q = L y + c (normal equations)."""
-    n = response.size
-    sy, sq = response.sum(), deflection.sum()
-    syy, syq, sqq = response @ response, response @ deflection, deflection @ deflection
-    det = n * syy - sy * sy
-    if not det > 0.0:
-        return (0.0, sq / n), sqq - sq * sq / n
-    lever = (n * syq - sy * sq) / det
-    offset = (sq - lever * sy) / n
-    ssr = sqq - lever * syq - offset * sq
-    return (lever, offset), float(ssr)
+class _Model:
+    """q = L y + c during the move, q = L y + c + free vibration of its own after it.
+
+    The free vibration's amplitude and phase after the move are fitted (a, b) rather than
+    carried over from the response to a noisy theta'': the decay after the move is then a
+    clean free-decay fit for wn and zeta, and the move's forced response fixes L.
+    """
+
+    def __init__(self, record: Record, acceleration: np.ndarray, rest_from: int) -> None:
+        self.record, self.acceleration, self.rest_from = record, acceleration, rest_from
+        self.after = record.time[rest_from:] - record.time[rest_from]
+
+    def basis(self, natural: float, damping: float) -> np.ndarray:
+        n, k = self.record.time.size, self.rest_from
+        columns = np.zeros((n, 4))
+        columns[:, 0] = unit_response(self.acceleration, self.record.period, natural, damping)
+        columns[:, 1] = 1.0
+        envelope = np.exp(-damping * natural * self.after)
+        phase = natural * math.sqrt(1.0 - damping * damping) * self.after
+        columns[k:, 2], columns[k:, 3] = envelope * np.cos(phase), envelope * np.sin(phase)
+        return columns
+
+    def residuals(self, natural: float, damping: float, rows: slice = slice(None)
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Residuals of the least-squares linear coefficients (L, c, a, b) over rows, the
+        coefficients and their covariance up to the residual variance."""
+        basis = self.basis(natural, damping)[rows]
+        if rows.start:  # after the move: c, a, b only
+            basis = basis[:, 1:]
+        coefficients = np.linalg.lstsq(basis, self.record.deflection[rows], rcond=None)[0]
+        return (basis @ coefficients - self.record.deflection[rows], coefficients,
+                np.linalg.pinv(basis.T @ basis))
+
+    def ssr(self, natural: float, damping: float) -> float:
+        return float(np.sum(self.residuals(natural, damping)[0] ** 2))
 
 
-def _grid_start(record: Record, impulses: np.ndarray) -> tuple[float, float]:
+def _polish(model: _Model, natural: float, damping: float, rows: slice
+            ) -> tuple[np.ndarray, np.ndarray, float]:
+    """(wn, zeta), their standard deviations and the residual variance, by nonlinear least
+    squares over rows with the linear coefficients projected out."""
+    spread = max(float(np.std(model.record.deflection[rows])), 1e-15)
+    fit = least_squares(lambda p: model.residuals(p[0], p[1], rows)[0] / spread,
+                        [natural, damping], bounds=([0.0, 0.0], [np.inf, 0.999]),
+                        x_scale=[natural, max(damping, 1e-3)], method='trf')
+    count = fit.fun.size
+    variance = 2.0 * fit.cost / max(count - 2 - (3 if rows.start else 4), 1)
+    std = np.sqrt(np.abs(np.diag(np.linalg.pinv(fit.jac.T @ fit.jac) * variance)))
+    return fit.x, std, variance * spread ** 2
+
+
+def _grid_start(model: _Model) -> tuple[float, float]:
     """(wn, zeta) of the least residual over the grid."""
-    highest = 0.2 / record.period  # five samples per period at least
+    highest = 0.2 / model.record.period  # five samples per period at least
     naturals = 2.0 * math.pi * LOWEST_HZ * np.exp(
         np.arange(0.0, math.log(highest / LOWEST_HZ), GRID_STEP))
-    best = (math.inf, 0.0, 0.0)
-    for damping in GRID_DAMPING:
-        for natural in naturals:
-            ssr = _linear_fit(unit_response(impulses, record.period, natural, damping),
-                              record.deflection)[1]
-            if ssr < best[0]:
-                best = (ssr, natural, damping)
-    return best[1], best[2]
+    return min(((natural, damping) for damping in GRID_DAMPING for natural in naturals),
+               key=lambda p: model.ssr(*p))
 
 
 def identify(record: Record) -> Identification:
@@ -201,33 +232,20 @@ def identify(record: Record) -> Identification:
     if free < MIN_FREE_S:
         raise IdentificationError(f'too short a record after the move: {free:.3f} s of '
                                   f'free vibration, at least {MIN_FREE_S} s needed')
-    impulses = excitation(record, first, last)
-    natural, damping = _grid_start(record, impulses)
-    lever, offset = _linear_fit(unit_response(impulses, record.period, natural, damping),
-                                record.deflection)[0]
-    # residuals in units of the deflection's spread, parameters near 1: the solver's
-    # tolerances then mean the same for a 1 um and a 1 mm record
-    scale = max(abs(lever), 1e-12)
-    spread = max(float(np.std(record.deflection)), 1e-15)
-
-    def residuals(p: np.ndarray) -> np.ndarray:
-        y = unit_response(impulses, record.period, p[0], p[1])
-        return (p[2] * scale * y + p[3] * scale - record.deflection) / spread
-
-    fit = least_squares(residuals, [natural, damping, lever / scale, offset / scale],
-                        bounds=([0.0, 0.0, -np.inf, -np.inf], [np.inf, 0.999, np.inf, np.inf]),
-                        x_scale=[natural, max(damping, 1e-3), 1.0, 1.0], method='trf')
-    natural, damping, lever, offset = fit.x * [1.0, 1.0, scale, scale]
-    dof = max(record.time.size - 4, 1)
-    variance = 2.0 * fit.cost / dof
-    covariance = np.linalg.pinv(fit.jac.T @ fit.jac) * variance
-    std = np.sqrt(np.abs(np.diag(covariance))) * [1.0, 1.0, scale, scale]
-    variance *= spread ** 2
-    if lever < 0.0:
+    model = _Model(record, *excitation(record, first, last))
+    start = _grid_start(model)
+    # the free decay alone is free of the position noise that theta'' carries into the
+    # forced response; where it is too faint to say (a vibration-free move), fit both
+    (natural, damping), std, _ = _polish(model, *start, slice(None))
+    free, free_std, _ = _polish(model, natural, damping, slice(model.rest_from, None))
+    if free_std[1] < FREE_DECAY_TRUST * free[1]:
+        (natural, damping), std = free, free_std
+    misfit, (lever, offset, *_), covariance = model.residuals(natural, damping)
+    variance = float(misfit @ misfit) / max(misfit.size - 6, 1)
+    if lever <= 0.0:
         raise IdentificationError('the deflection does not follow the hub: the fitted lever '
-                                  f'is negative ({lever:.3g} m); check the sign of '
-                                  'cover/tip_deflection')
-    fitted = residuals(fit.x) * spread + record.deflection
+                                  f'is {lever:.3g} m; check the sign of cover/tip_deflection')
     return Identification(Mode(natural / (2.0 * math.pi), damping, lever),
-                          std[0] / (2.0 * math.pi), std[1], std[2], offset,
-                          math.sqrt(variance), motion_start, motion_end, record, fitted)
+                          std[0] / (2.0 * math.pi), std[1],
+                          math.sqrt(covariance[0, 0] * variance), offset, math.sqrt(variance),
+                          motion_start, motion_end, record, misfit + record.deflection)

@@ -1,0 +1,100 @@
+"""cover_planner.identify against an independent oracle (scipy lsim of the mode), modes drawn
+at random over issue 10's ranges, with position and deflection noise."""
+import math
+import secrets
+
+import numpy as np
+import pytest
+
+from cover_planner.identify import IdentificationError, Record, identify, resample
+from synthetic_move import PERIOD, draw_mode, move
+
+#: a 20-bit encoder's quantisation (6e-6 rad steps) and a 0.2 um deflection sensor
+POSITION_NOISE = 2e-6
+DEFLECTION_NOISE = 2e-7
+
+
+def relative_errors(estimate, frequency, damping, lever):
+    m = estimate.mode
+    return m.frequency / frequency - 1.0, m.damping / damping - 1.0, m.lever / lever - 1.0
+
+
+@pytest.mark.parametrize('draw', range(12))
+def test_random_modes_with_noise_within_issue_bounds(draw):
+    seed = secrets.randbits(32)
+    rng = np.random.default_rng(seed)
+    truth = draw_mode(rng)
+    estimate = identify(Record(*move(*truth, rng, POSITION_NOISE, DEFLECTION_NOISE)))
+    f, z, lever = relative_errors(estimate, *truth)
+    detail = f'seed {seed}, mode {truth}, estimate {estimate.mode}'
+    assert abs(f) <= 0.01, detail
+    assert abs(z) <= 0.20, detail
+    assert abs(lever) <= 0.05, detail
+
+
+def test_noise_free_record_gives_the_mode_to_the_oracle_precision():
+    # a second-difference theta'' would be (wn T)^2 / 12 = 1.2 % off in the lever here; the
+    # fourth-order one leaves only the jerk steps at the phase boundaries
+    rng = np.random.default_rng(3)
+    truth = (61.0, 0.01, 0.3)
+    errors = relative_errors(identify(Record(*move(*truth, rng))), *truth)
+    assert max(abs(e) for e in errors) < 1e-3
+
+
+def test_uncertainty_scales_with_noise():
+    truth = (30.0, 0.03, 0.25)
+    quiet = identify(Record(*move(*truth, np.random.default_rng(1), 1e-7, 1e-8)))
+    noisy = identify(Record(*move(*truth, np.random.default_rng(1), 1e-6, 1e-7)))
+    assert noisy.frequency_std > 5 * quiet.frequency_std
+    assert noisy.lever_std > 5 * quiet.lever_std
+    assert noisy.residual_rms > 5 * quiet.residual_rms
+
+
+def test_sensor_offset_is_fitted_not_mistaken_for_the_mode():
+    truth = (40.0, 0.02, 0.2)
+    t, theta, q = move(*truth, np.random.default_rng(2))
+    estimate = identify(Record(t, theta, q + 3e-5))
+    assert estimate.offset == pytest.approx(3e-5, rel=1e-3)
+    assert max(abs(e) for e in relative_errors(estimate, *truth)) < 1e-3
+
+
+def test_resample_fills_a_gap_and_keeps_the_mode():
+    truth = (25.0, 0.02, 0.3)
+    t, theta, q = move(*truth, np.random.default_rng(4))
+    keep = np.ones(t.size, bool)
+    keep[600:605] = False  # five lost deflection samples during the free vibration
+    record = resample(t, theta, t[keep], q[keep])
+    assert record.time.size == t.size
+    assert np.allclose(np.diff(record.time), PERIOD)
+    assert abs(identify(record).mode.frequency / 25.0 - 1.0) < 1e-3
+
+
+def test_json_and_yaml_carry_the_estimate_in_si():
+    estimate = identify(Record(*move(20.0, 0.05, 0.4, np.random.default_rng(5))))
+    data = estimate.as_json()
+    assert {'mode_frequency_hz', 'mode_damping', 'mode_lever_m'} <= set(data)
+    assert data['mode_frequency_hz'] == estimate.mode.frequency
+    import yaml
+    assert yaml.safe_load(estimate.yaml_snippet()) == pytest.approx(
+        {'mode_frequency': 20.0, 'mode_damping': 0.05, 'mode_lever': 0.4}, rel=1e-3)
+
+
+@pytest.mark.parametrize('case, words', [
+    ('no motion', 'no motion'),
+    ('short', 'too short a record after the move'),
+    ('moving at start', 'starts during the motion'),
+    ('no deflection', 'no tip deflection'),
+])
+def test_unusable_records_say_what_is_missing(case, words):
+    t, theta, q = move(30.0, 0.02, 0.3, np.random.default_rng(6))
+    if case == 'no motion':
+        theta = np.full_like(theta, 0.5)
+    elif case == 'short':
+        t, theta, q = t[:300], theta[:300], q[:300]
+    elif case == 'moving at start':
+        t, theta, q = t[100:], theta[100:], q[100:]
+    with pytest.raises(IdentificationError, match=words):
+        if case == 'no deflection':
+            resample(t, theta, t[:1], q[:1])
+        else:
+            identify(resample(t, theta, t, q))
