@@ -9,9 +9,9 @@ import pytest
 from cover_planner.identify import IdentificationError, Record, identify, resample
 from synthetic_move import PERIOD, draw_mode, move
 
-#: a 20-bit encoder's quantisation (6e-6 rad steps) and a 0.2 um deflection sensor
-POSITION_NOISE = 2e-6
-DEFLECTION_NOISE = 2e-7
+#: about a 17-bit encoder's quantisation (4.8e-5 rad steps) and a 1 um deflection sensor
+POSITION_NOISE = 1e-5
+DEFLECTION_NOISE = 1e-6
 
 
 def relative_errors(estimate, frequency, damping, lever):

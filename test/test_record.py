@@ -20,6 +20,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
 from mcap.reader import make_reader
+from mcap.records import Message, Schema
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -31,6 +32,7 @@ from std_msgs.msg import Float64, Header
 from cover_planner import messages
 from cover_planner.trajectory import PointTrajectory
 from synthetic_move import draw_mode, move
+from test_identify import DEFLECTION_NOISE, POSITION_NOISE
 
 DOMAIN = 132
 BIN = Path(sys.executable).parent
@@ -95,7 +97,7 @@ def recording(tmp_path_factory):
     seed = secrets.randbits(32)
     rng = np.random.default_rng(seed)
     mode = draw_mode(rng)
-    t, theta, q = move(*mode, rng, 2e-6, 2e-7)
+    t, theta, q = move(*mode, rng, POSITION_NOISE, DEFLECTION_NOISE)
     stamps = [EPOCH_NS + round(s * 1e9) for s in t]
     folder = tmp_path_factory.mktemp('bags') / 'move'
     talker = Talker()
@@ -258,17 +260,19 @@ def test_a_killed_recorder_loses_at_most_the_last_chunk(tmp_path):
     finally:
         talker.close()
     [path] = (tmp_path / 'bag').glob('*.mcap')
-    kept = []
+    kept, decode = [], None
     with open(path, 'rb') as f:
         try:
-            for record_ in StreamReader(f).records:
-                if type(record_).__name__ == 'Message':
-                    kept.append(record_)
+            for item in StreamReader(f).records:
+                if isinstance(item, Schema):
+                    decode = DecoderFactory().decoder_for('cdr', item)
+                elif isinstance(item, Message):
+                    kept.append(decode(item.data).position[0])
         except Exception:  # the truncated end of the file; what came before is what counts
             pass
     per_chunk = 2**20 // (8 * width) + 1
     assert count - per_chunk <= len(kept) < count
-    assert [np.frombuffer(r.data[-8:], '<f8')[0] for r in kept] == list(range(len(kept)))
+    assert kept == list(range(len(kept)))
 
 
 @pytest.mark.parametrize('args, words', [
@@ -282,3 +286,105 @@ def test_bad_input_exits_2_with_one_line(tmp_path, args, words):
     assert process.returncode == 2
     assert words in process.stderr and len(process.stderr.strip().splitlines()) == 1
     assert not (tmp_path / 'new').exists()
+
+
+SHARE = Path(sys.prefix) / 'share'
+SEPARATOR = '\n' + '=' * 80 + '\n'
+DEPENDENCIES = {'sensor_msgs/msg/JointState': ['std_msgs/Header', 'builtin_interfaces/Time'],
+                'geometry_msgs/msg/Vector3Stamped': ['std_msgs/Header', 'builtin_interfaces/Time',
+                                                     'geometry_msgs/Vector3']}
+QOS_V5 = ('- history: 3\n  depth: 0\n  reliability: 1\n  durability: 2\n  deadline:\n'
+          '    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n'
+          '    nsec: 854775807\n  liveliness: 1\n  liveliness_lease_duration:\n'
+          '    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false')
+
+
+def msgdef(msgtype):
+    """The concatenated .msg text as rosbag2 puts it in an MCAP schema."""
+    def text(name):
+        package, *_, short = name.split('/')
+        return (SHARE / package / 'msg' / f'{short}.msg').read_text()
+    parts = [text(msgtype)] + [f'MSG: {d}\n' + text(d) for d in DEPENDENCIES[msgtype]]
+    return SEPARATOR.join(parts)
+
+
+def ros2_bag(folder, t, theta, q, with_tip=True):
+    """A folder as `ros2 bag record -s mcap` (Humble, metadata version 5) leaves it, written
+    with mcap's own ROS 2 writer."""
+    from mcap_ros2.writer import Writer
+    folder.mkdir()
+    name = 'rosbag2_2026_12_14-10_00_00_0.mcap'
+    stamps = [EPOCH_NS + round(s * 1e9) for s in t]
+    topics = [('/joint_states', 'sensor_msgs/msg/JointState')]
+    if with_tip:
+        topics.append(('/cover/tip_deflection', 'geometry_msgs/msg/Vector3Stamped'))
+    with open(folder / name, 'wb') as f:
+        writer = Writer(f)
+        schemas = {ty: writer.register_msgdef(ty, msgdef(ty)) for _, ty in topics}
+        for topic, ty in topics:  # rosbag2 repeats each topic's QoS in its channel's metadata
+            writer._channel_ids[topic] = writer._writer.register_channel(
+                topic, 'cdr', schemas[ty].id, {'offered_qos_profiles': QOS_V5})
+        for k, ns in enumerate(stamps):
+            header = {'stamp': {'sec': ns // 10**9, 'nanosec': ns % 10**9}, 'frame_id': ''}
+            writer.write_message('/joint_states', schemas['sensor_msgs/msg/JointState'],
+                                 {'header': header, 'name': ['cover_joint'],
+                                  'position': [float(theta[k])], 'velocity': [], 'effort': []},
+                                 log_time=ns, publish_time=ns)
+            if with_tip:
+                writer.write_message('/cover/tip_deflection',
+                                     schemas['geometry_msgs/msg/Vector3Stamped'],
+                                     {'header': {**header, 'frame_id': 'cover_joint_tip'},
+                                      'vector': {'x': 0.0, 'y': 0.0, 'z': float(q[k])}},
+                                     log_time=ns, publish_time=ns)
+        writer.finish()
+    span = {'duration': {'nanoseconds': stamps[-1] - stamps[0]},
+            'starting_time': {'nanoseconds_since_epoch': stamps[0]}}
+    info = {'version': 5, 'storage_identifier': 'mcap', **span,
+            'message_count': len(stamps) * len(topics),
+            'topics_with_message_count': [
+                {'topic_metadata': {'name': n, 'type': ty, 'serialization_format': 'cdr',
+                                    'offered_qos_profiles': QOS_V5},
+                 'message_count': len(stamps)} for n, ty in topics],
+            'compression_format': '', 'compression_mode': '', 'relative_file_paths': [name],
+            'files': [{'path': name, **span, 'message_count': len(stamps) * len(topics)}]}
+    (folder / 'metadata.yaml').write_text(yaml.safe_dump({'rosbag2_bagfile_information': info}))
+    return folder
+
+
+def identify_bag(folder, *args):
+    return subprocess.run([str(BIN / 'cover-identify'), str(folder), *args],
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_a_ros2_bag_record_folder_is_identified(tmp_path):
+    seed = secrets.randbits(32)
+    rng = np.random.default_rng(seed)
+    mode = draw_mode(rng)
+    folder = ros2_bag(tmp_path / 'ros2bag', *move(*mode, rng, POSITION_NOISE, DEFLECTION_NOISE))
+    process = identify_bag(folder, '--json')
+    assert process.returncode == 0, process.stderr
+    found = json.loads(process.stdout)
+    detail = f'seed {seed}, mode {mode}, found {found}'
+    assert abs(found['mode_frequency_hz'] / mode[0] - 1) <= 0.01, detail
+    assert abs(found['mode_damping'] / mode[1] - 1) <= 0.20, detail
+    assert abs(found['mode_lever_m'] / mode[2] - 1) <= 0.05, detail
+
+
+@pytest.mark.parametrize('case, words', [
+    ('no tip', 'no tip deflection'),
+    ('no motion', 'no motion'),
+    ('short', 'too short a record after the move'),
+    ('not a bag', 'cannot read the bag'),
+])
+def test_unusable_bags_exit_2_with_one_line_saying_what_is_missing(tmp_path, case, words):
+    t, theta, q = move(30.0, 0.02, 0.3, np.random.default_rng(8))
+    if case == 'no motion':
+        theta = np.zeros_like(theta)
+    if case == 'short':
+        t, theta, q = t[:300], theta[:300], q[:300]
+    folder = tmp_path / 'nothing'
+    if case != 'not a bag':
+        folder = ros2_bag(tmp_path / 'bag', t, theta, q, with_tip=case != 'no tip')
+    process = identify_bag(folder)
+    assert process.returncode == 2
+    assert words in process.stderr and len(process.stderr.strip().splitlines()) == 1
