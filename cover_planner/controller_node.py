@@ -12,8 +12,8 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any, Optional
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
@@ -26,6 +26,7 @@ from cover_planner.node_params import Param, Settings
 from cover_planner.pid import IncrementalPid, PidGains
 from cover_planner.trajectory import PointTrajectory
 from cover_planner.motor import MotorParameters
+from cover_planner.plant import motor_step
 
 DEFAULT_GAINS = PidGains()
 SENT_HISTORY = 64  # voltages remembered for the prediction: 64 periods cover the timeout
@@ -153,7 +154,7 @@ class Controller(Node):
         except ValueError as error:
             self._refuse(str(error))
             return
-        start = self.get_clock().now()
+        start = self._next_tick()
         if message.header.stamp.sec or message.header.stamp.nanosec:
             start = Time.from_msg(message.header.stamp, clock_type=self.get_clock().clock_type)
         self._motion = _Motion(points, start)
@@ -162,6 +163,14 @@ class Controller(Node):
         self._state = 'moving'
         self._publish_status(OK, f'following {len(points.times)} points over '
                                  f'{points.duration:.4f} s')
+
+    def _next_tick(self) -> Time:
+        """When the next command goes out: a trajectory starting now would run up to a
+        period with nothing commanded, and its first period's feedforward would be lost."""
+        now = self.get_clock().now()
+        if self._ticked is None:
+            return now
+        return max(now, self._ticked + Duration(nanoseconds=round(self._period * 1e9)))
 
     def _check_start(self, points: PointTrajectory, info) -> None:
         source = info.get('source_timestamp', 0) if isinstance(info, dict) else 0
@@ -262,7 +271,7 @@ class Controller(Node):
         """
         if not self.settings['predict_feedback'] or now <= feedback.stamp:
             return feedback.position, feedback.velocity
-        state = np.array([feedback.position, feedback.velocity])
+        state = (feedback.position, feedback.velocity)
         since = feedback.stamp
         voltage = 0.0
         for sent, command in self._sent:
@@ -274,13 +283,13 @@ class Controller(Node):
             state = self._advance(state, voltage, (sent - since).nanoseconds * 1e-9)
             since, voltage = sent, command
         state = self._advance(state, voltage, (now - since).nanoseconds * 1e-9)
-        return float(state[0]), float(state[1])
+        return state
 
-    def _advance(self, state: np.ndarray, voltage: float, duration: float) -> np.ndarray:
+    def _advance(self, state: tuple[float, float], voltage: float,
+                 duration: float) -> tuple[float, float]:
         if duration <= 0.0:
             return state
-        a_d, b_d = self._model.discretise(duration)
-        return a_d @ state + b_d * voltage
+        return motor_step(self._model, *state, voltage, duration)
 
     def _count_lateness(self, elapsed: float) -> None:
         """Periods over 1.5x nominal while moving (realtime only: simulated time is exact)."""
