@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -31,6 +32,8 @@ MOTION_PAD = 0.1
 MIN_FREE_S = 0.2
 #: the recursion needs rest before the move
 MIN_REST_S = 0.005
+#: moves are told from rest by the angle's change over this window
+WINDOW_S = 0.01
 #: theta_(k-2..k+2) -> theta''_k T^2, error O(T^4)
 FOURTH_ORDER = np.array([-1.0, 16.0, -30.0, 16.0, -1.0]) / 12.0
 #: search grid: relative frequency step (half the narrowest resonance) and damping levels
@@ -136,6 +139,48 @@ def motion_span(record: Record) -> tuple[int, int]:
     return int(away_start[0]), int(away_final[-1])
 
 
+def moves(record: Record) -> list[tuple[int, int]]:
+    """Index spans of the moves: runs where the angle changes over WINDOW_S by more than
+    the position noise allows, runs closer than that merged."""
+    width = max(3, round(WINDOW_S / record.period))
+    if record.time.size <= 2 * width:
+        return []
+    windows = np.lib.stride_tricks.sliding_window_view(record.position, width)
+    changing = np.ptp(windows, axis=1) > 2.0 * NOISE_MULTIPLE * position_noise(record.position)
+    moving = np.zeros(record.time.size, bool)
+    for offset in range(width):
+        moving[offset:offset + changing.size] |= changing
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], moving.astype(np.int8), [0]))))
+    spans: list[list[int]] = []
+    for begin, end in zip(edges[::2], edges[1::2] - 1):
+        if spans and begin - spans[-1][1] <= width:
+            spans[-1][1] = int(end)
+        else:
+            spans.append([int(begin), int(end)])
+    return [(b, e) for b, e in spans]
+
+
+def one_move(record: Record, index: Optional[int] = None) -> tuple[Record, int]:
+    """The part of the record around one move (from the end of the one before to the start
+    of the one after) and that move's number: index, or by default the move that leaves the
+    largest free vibration."""
+    spans = moves(record)
+    if not spans:
+        raise IdentificationError('no motion: the hub does not move in joint_states')
+    if index is None:
+        after = [record.deflection[e:(spans[k + 1][0] if k + 1 < len(spans) else None)]
+                 for k, (_, e) in enumerate(spans)]
+        index = int(np.argmax([np.ptp(a) if a.size else 0.0 for a in after]))
+    if not 0 <= index < len(spans):
+        raise IdentificationError(f'no move {index}: the record has {len(spans)} moves '
+                                  f'(0-{len(spans) - 1})')
+    begin = spans[index - 1][1] + 1 if index > 0 else 0
+    end = spans[index + 1][0] if index + 1 < len(spans) else record.time.size
+    part = slice(begin, end)
+    return Record(record.time[part] - record.time[begin], record.position[part],
+                  record.deflection[part]), index
+
+
 def excitation(record: Record, first: int, last: int) -> tuple[np.ndarray, int]:
     """theta'' (rad/s^2) at the samples by the fourth-order central difference within the
     move (padded), zero at rest, where a difference would be noise only; and the index of
@@ -161,6 +206,13 @@ def unit_response(acceleration: np.ndarray, period: float, natural: float,
     return trapezoid - (period * period / 12.0) * acceleration
 
 
+def _free(t: np.ndarray, natural: float, damping: float) -> np.ndarray:
+    """exp(-sigma t) (cos wd t, sin wd t) as two columns."""
+    envelope = np.exp(-damping * natural * t)
+    phase = natural * math.sqrt(1.0 - damping * damping) * t
+    return np.column_stack((envelope * np.cos(phase), envelope * np.sin(phase)))
+
+
 class _Model:
     """q = L y + c during the move, q = L y + c + free vibration of its own after it.
 
@@ -174,13 +226,15 @@ class _Model:
         self.after = record.time[rest_from:] - record.time[rest_from]
 
     def basis(self, natural: float, damping: float) -> np.ndarray:
+        """Columns y, 1, the free vibration after the move (2) and before it (2): a record
+        may begin with the cover still ringing from an earlier move."""
         n, k = self.record.time.size, self.rest_from
-        columns = np.zeros((n, 4))
+        columns = np.zeros((n, 6))
         columns[:, 0] = unit_response(self.acceleration, self.record.period, natural, damping)
         columns[:, 1] = 1.0
-        envelope = np.exp(-damping * natural * self.after)
-        phase = natural * math.sqrt(1.0 - damping * damping) * self.after
-        columns[k:, 2], columns[k:, 3] = envelope * np.cos(phase), envelope * np.sin(phase)
+        columns[k:, 2:4] = _free(self.after, natural, damping)
+        columns[:, 4:6] = _free(self.record.time, natural, damping)
+        columns[k:, 4:6] = 0.0  # after the move, columns 2-3 carry all free vibration
         return columns
 
     def residuals(self, natural: float, damping: float, rows: slice = slice(None)
@@ -189,7 +243,7 @@ class _Model:
         coefficients and their covariance up to the residual variance."""
         basis = self.basis(natural, damping)[rows]
         if rows.start:  # after the move: c, a, b only
-            basis = basis[:, 1:]
+            basis = basis[:, 1:4]
         coefficients = np.linalg.lstsq(basis, self.record.deflection[rows], rcond=None)[0]
         return (basis @ coefficients - self.record.deflection[rows], coefficients,
                 np.linalg.pinv(basis.T @ basis))
@@ -207,7 +261,7 @@ def _polish(model: _Model, natural: float, damping: float, rows: slice
                         [natural, damping], bounds=([0.0, 0.0], [np.inf, 0.999]),
                         x_scale=[natural, max(damping, 1e-3)], method='trf')
     count = fit.fun.size
-    variance = 2.0 * fit.cost / max(count - 2 - (3 if rows.start else 4), 1)
+    variance = 2.0 * fit.cost / max(count - 2 - (3 if rows.start else 6), 1)
     std = np.sqrt(np.abs(np.diag(np.linalg.pinv(fit.jac.T @ fit.jac) * variance)))
     return fit.x, std, variance * spread ** 2
 
@@ -241,7 +295,7 @@ def identify(record: Record) -> Identification:
     if free_std[1] < FREE_DECAY_TRUST * free[1]:
         (natural, damping), std = free, free_std
     misfit, (lever, offset, *_), covariance = model.residuals(natural, damping)
-    variance = float(misfit @ misfit) / max(misfit.size - 6, 1)
+    variance = float(misfit @ misfit) / max(misfit.size - 8, 1)
     if lever <= 0.0:
         raise IdentificationError('the deflection does not follow the hub: the fitted lever '
                                   f'is {lever:.3g} m; check the sign of cover/tip_deflection')

@@ -16,7 +16,8 @@ from typing import Optional, Sequence
 import numpy as np
 
 from cover_planner.bag import BagError, read_topics
-from cover_planner.identify import Identification, IdentificationError, identify, resample
+from cover_planner.identify import Identification, IdentificationError, identify, one_move, \
+    resample
 
 JOINT_STATES = 'joint_states'
 TIP_DEFLECTION = 'cover/tip_deflection'
@@ -53,10 +54,10 @@ def series(folder: Path, joint: str, namespace: str) -> tuple:
     return state[:, 0], state[:, 1], tip[:, 0], tip[:, 1]
 
 
-def print_table(folder: Path, result: Identification) -> None:
+def print_table(folder: Path, move: int, result: Identification) -> None:
     m, record = result.mode, result.record
     free = record.time[-1] - result.motion_end
-    print(f'mode identified from {folder}: {record.time.size} samples, move '
+    print(f'mode identified from {folder}, move {move}: {record.time.size} samples, moving '
           f'{result.motion_start:.3f}-{result.motion_end:.3f} s, {free:.3f} s after it')
     print(f'mode_frequency  {m.frequency:12.5f} Hz  +- {result.frequency_std:.2g}')
     print(f'mode_damping    {m.damping:12.5f}     +- {result.damping_std:.2g}')
@@ -75,9 +76,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                         help='joint name in joint_states (default %(default)s)')
     parser.add_argument('--namespace', default='/',
                         help='namespace of the topics (default %(default)s)')
+    parser.add_argument('--move', type=int, default=None, metavar='N',
+                        help='which move of the bag to use, from 0 (default: the one that '
+                             'leaves the largest free vibration)')
     args = parser.parse_args(argv)
     try:
-        result = identify(resample(*series(args.bag, args.joint, args.namespace)))
+        record, move = one_move(resample(*series(args.bag, args.joint, args.namespace)),
+                                args.move)
+        result = identify(record)
     except (BagError, IdentificationError) as error:
         sys.stderr.write(f'cover-identify: {error}\n')
         return 2
@@ -87,9 +93,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                             result.fitted, (result.motion_start, result.motion_end),
                             f'{args.bag}: {result.yaml_snippet()}')
     if args.json:
-        print(json.dumps(result.as_json()))
+        print(json.dumps({**result.as_json(), 'move': move}))
     else:
-        print_table(args.bag, result)
+        print_table(args.bag, move, result)
     return 0
 
 

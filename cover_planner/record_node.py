@@ -64,13 +64,18 @@ def message_class(msgtype: str):
 class Recorder(Node):
     """Subscribes to each wanted topic when it is published and writes what arrives."""
 
-    def __init__(self, bag: BagWriter, topics: Sequence[str]) -> None:
-        super().__init__('cover_record')
+    def __init__(self, bag: BagWriter, topics: Sequence[str], **node_options) -> None:
+        super().__init__('cover_record', **node_options)
         self._bag = bag
         self._pending = [self.resolve_topic_name(t) for t in topics]
         self.counts: dict[str, int] = {}
         self._timer = self.create_timer(DISCOVERY_PERIOD_S, self._discover)
         self._discover()
+
+    @property
+    def subscribed(self) -> set[str]:
+        """Fully qualified names of the topics being recorded."""
+        return set(self.counts)
 
     def _discover(self) -> None:
         types = dict(self.get_topic_names_and_types())

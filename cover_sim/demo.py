@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import shutil
 import sys
 from pathlib import Path
 from typing import Optional, Sequence
@@ -20,7 +21,10 @@ from typing import Optional, Sequence
 import numpy as np
 from rclpy.parameter import Parameter
 
+from cover_planner import messages
+from cover_planner.bag import BagWriter
 from cover_planner.motor import MotorParameters
+from cover_planner.record_node import DEFAULT_TOPICS, TIP_DEFLECTION_TOPIC, Recorder
 from cover_planner.vibration import DEFAULT_MAX_RESIDUAL, Mode
 from cover_sim.closed_loop import RESIDUAL_WINDOW, ClosedLoop, MoveReport
 
@@ -88,6 +92,18 @@ def print_table(rows: list[dict], mode: str) -> None:
           f'the requirement is {DEFAULT_MAX_RESIDUAL * 1e6:g} um')
 
 
+def record(loop: ClosedLoop, folder: Path) -> BagWriter:
+    """Record the run into folder (replaced) from a recorder node in the loop's executor,
+    subscribed before the first move."""
+    shutil.rmtree(folder, ignore_errors=True)
+    bag = BagWriter(folder)
+    recorder = Recorder(bag, DEFAULT_TOPICS, context=loop.context)
+    loop.executor.add_node(recorder)
+    wanted = {'/' + messages.JOINT_STATES_TOPIC, '/' + TIP_DEFLECTION_TOPIC}
+    loop.spin_until(lambda: wanted <= recorder.subscribed, wall_timeout=10.0)
+    return bag
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog='cover-demo', description=__doc__)
     parser.add_argument('--realtime', action='store_true', help='wall-clock time, as hardware')
@@ -105,7 +121,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                       controller={'feedforward': not args.no_feedforward}, sim=sim)
     rows, reports, tips, plots = [], {}, {}, []
     from cover_planner.figures import plot_tip_deflection, plot_tracking
+    recorder = None
     try:
+        recorder = record(loop, out / 'cover_demo')
         for plan, planner_params in PLANS.items():
             results = loop.planner.set_parameters(
                 [Parameter(k, value=v) for k, v in planner_params.items()])
@@ -123,6 +141,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 reports[name, plan] = report
     finally:
         loop.close()
+        if recorder is not None:
+            recorder.close()
     # plotted after the loop: a pause inside it would let the sim's wall-clock step_timeout
     # step without a command
     for (name, plan), report in reports.items():
@@ -137,6 +157,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                               f'Hz, zeta {EXAMPLE_MODE.damping:g}, L {EXAMPLE_MODE.lever:g} m')
     print_table(rows, mode)
     print('plots: ' + ', '.join(str(p) for p in plots))
+    print(f'recorded: {recorder.folder}/ (rosbag2, MCAP: open it in Foxglove or PlotJuggler; '
+          f'cover-identify {recorder.folder} estimates the mode)')
     return 0
 
 
