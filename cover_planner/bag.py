@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Optional
+from typing import Iterable
 
 from rosbags.interfaces import (Connection, Qos, QosDurability, QosHistory, QosLiveliness,
                                 QosReliability, QosTime)
@@ -64,13 +64,6 @@ class BagWriter:
         self.folder = folder
         self._connections: dict[str, Connection] = {}
 
-    @property
-    def mcap_path(self) -> Path:
-        return self.folder / f'{self.folder.name}.mcap'
-
-    def has_topic(self, topic: str) -> bool:
-        return topic in self._connections
-
     def add_topic(self, topic: str, msgtype: str, offered: Iterable[OfferedQos]) -> None:
         """Register topic with its type (e.g. sensor_msgs/msg/JointState) and publishers' QoS."""
         if msgtype not in TYPESTORE.types:
@@ -107,11 +100,3 @@ def read_topics(folder: Path, topics: Iterable[str]) -> dict[str, list[tuple[int
 def _absolute(topic: str) -> str:
     return topic if topic.startswith('/') else '/' + topic
 
-
-def topic_types(folder: Path) -> Optional[dict[str, str]]:
-    """Topic -> type of a readable bag, or None."""
-    try:
-        with Reader(folder) as reader:
-            return {c.topic: c.msgtype for c in reader.connections}
-    except (ReaderError, OSError):
-        return None

@@ -32,6 +32,8 @@ from cover_sim.closed_loop import RESIDUAL_WINDOW, ClosedLoop, MoveReport
 EXAMPLE_MODE = Mode(30.0, 0.02, 0.3)
 MODE_PARAMS = {'mode_frequency': EXAMPLE_MODE.frequency, 'mode_damping': EXAMPLE_MODE.damping,
                'mode_lever': EXAMPLE_MODE.lever}
+#: rest recorded before the first move (s, at the sim's 1 kHz)
+REST_RECORDED = 0.1
 #: planner parameters of each pair of moves; the vibration-aware pair first, since the
 #: rigid moves leave the cover ringing for seconds (a residual adds to what was left)
 PLANS = {'aware': MODE_PARAMS, 'rigid': {'mode_frequency': 0.0}}
@@ -94,13 +96,16 @@ def print_table(rows: list[dict], mode: str) -> None:
 
 def record(loop: ClosedLoop, folder: Path) -> BagWriter:
     """Record the run into folder (replaced) from a recorder node in the loop's executor,
-    subscribed before the first move."""
+    with REST_RECORDED s of the cover at rest before the first move (identification needs
+    the rest before a move)."""
     shutil.rmtree(folder, ignore_errors=True)
     bag = BagWriter(folder)
     recorder = Recorder(bag, DEFAULT_TOPICS, context=loop.context)
     loop.executor.add_node(recorder)
     wanted = {'/' + messages.JOINT_STATES_TOPIC, '/' + TIP_DEFLECTION_TOPIC}
-    loop.spin_until(lambda: wanted <= recorder.subscribed, wall_timeout=10.0)
+    states = '/' + messages.JOINT_STATES_TOPIC
+    loop.spin_until(lambda: wanted <= recorder.subscribed
+                    and recorder.counts[states] >= REST_RECORDED * 1000, wall_timeout=10.0)
     return bag
 
 

@@ -1,6 +1,5 @@
 """cover_planner.identify against an independent oracle (scipy lsim of the mode), modes drawn
 at random over issue 10's ranges, with position and deflection noise."""
-import math
 import secrets
 
 import numpy as np

@@ -3,7 +3,6 @@ readers (mcap + mcap-ros2-support, rosbags), with metadata.yaml as rosbag2 write
 recorded from a synthetic move identifies its mode; a killed recorder loses at most the
 last chunk; a `ros2 bag record -s mcap` folder is read by cover-identify."""
 import json
-import math
 import os
 import secrets
 import signal
@@ -23,7 +22,7 @@ from mcap.reader import make_reader
 from mcap.records import Message, Schema
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState

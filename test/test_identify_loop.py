@@ -1,0 +1,70 @@
+"""Issue 10, item 4: record a move of the sim, identify the mode, plan for it, and measure the
+residual in closed loop (simulated time). The sim's cover gets a mode drawn at random over
+issue 10's ranges and noisy position feedback, which the controller sees too."""
+import json
+import secrets
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cover_sim.closed_loop import RESIDUAL_WINDOW, ClosedLoop
+from cover_sim.demo import record
+from synthetic_move import draw_mode
+from test_identify import POSITION_NOISE
+
+DOMAIN = 137
+BIN = Path(sys.executable).parent
+
+
+def mode_params(frequency, damping, lever):
+    return {'mode_frequency': frequency, 'mode_damping': damping, 'mode_lever': lever}
+
+
+def open_once(planner, sim, folder=None):
+    loop = ClosedLoop(domain_id=DOMAIN, planner=planner, sim=sim)
+    bag = None
+    try:
+        if folder is not None:
+            bag = record(loop, folder)
+        report = loop.move('open', settle=RESIDUAL_WINDOW + 0.1)
+    finally:
+        loop.close()
+        if bag is not None:
+            bag.close()
+    assert report.status['state'] == 'succeeded', report.status
+    return report
+
+
+@pytest.fixture(scope='module')
+def identified(tmp_path_factory):
+    seed = secrets.randbits(31)
+    truth = draw_mode(np.random.default_rng(seed))
+    sim = {**mode_params(*truth), 'position_noise': POSITION_NOISE, 'noise_seed': seed,
+           'step_timeout': 5.0}
+    folder = tmp_path_factory.mktemp('loop') / 'rigid_open'
+    open_once({}, sim, folder)
+    process = subprocess.run([str(BIN / 'cover-identify'), str(folder), '--json'],
+                             capture_output=True, text=True, timeout=300)
+    assert process.returncode == 0, process.stderr
+    return dict(seed=seed, truth=truth, sim=sim, found=json.loads(process.stdout))
+
+
+def test_the_sims_mode_is_identified_from_its_recording(identified):
+    (frequency, damping, lever), found = identified['truth'], identified['found']
+    detail = f"seed {identified['seed']}, mode {identified['truth']}, found {found}"
+    print(detail)
+    assert abs(found['mode_frequency_hz'] / frequency - 1) <= 0.01, detail
+    assert abs(found['mode_damping'] / damping - 1) <= 0.20, detail
+    assert abs(found['mode_lever_m'] / lever - 1) <= 0.05, detail
+
+
+def test_planning_for_the_identified_mode_leaves_at_most_5_um(identified):
+    found = identified['found']
+    report = open_once(mode_params(found['mode_frequency_hz'], found['mode_damping'],
+                                   found['mode_lever_m']), identified['sim'])
+    print(f"seed {identified['seed']}, mode {identified['truth']}: measured residual "
+          f'{report.residual_vibration * 1e6:.3f} um')
+    assert report.residual_vibration <= 5e-6
