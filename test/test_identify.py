@@ -5,7 +5,8 @@ import secrets
 import numpy as np
 import pytest
 
-from cover_planner.identify import IdentificationError, Record, identify, resample
+from cover_planner.identify import IdentificationError, Record, identify, moves, one_move, \
+    resample
 from synthetic_move import PERIOD, draw_mode, move
 
 #: about a 17-bit encoder's quantisation (4.8e-5 rad steps) and a 1 um deflection sensor
@@ -97,3 +98,24 @@ def test_unusable_records_say_what_is_missing(case, words):
             resample(t, theta, t[:1], q[:1])
         else:
             identify(resample(t, theta, t, q))
+
+
+def there_and_back(truth, shift=800):
+    """Open, then close from 0.8 s on while the cover still rings: by superposition the
+    close is the open's response negated and delayed."""
+    t, theta, q = move(*truth, np.random.default_rng(9), after=1.5)
+    delayed = lambda x: np.concatenate((np.full(shift, x[0]), x[:-shift]))  # noqa: E731
+    return Record(t, theta - (delayed(theta) - theta[0]), q - delayed(q))
+
+
+def test_a_bag_with_two_moves_gives_the_mode_from_either():
+    truth = (35.0, 0.01, 0.25)
+    record = there_and_back(truth)
+    assert len(moves(record)) == 2
+    for index in (0, 1):
+        part, chosen = one_move(record, index)
+        assert chosen == index
+        errors = relative_errors(identify(part), *truth)
+        assert max(abs(e) for e in errors) < 1e-3, (index, errors)
+    with pytest.raises(IdentificationError, match='no move 2: the record has 2 moves'):
+        one_move(record, 2)
