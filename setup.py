@@ -28,6 +28,8 @@ setup(
             'sim = cover_sim.sim_node:main',
             'cover-demo = cover_sim.demo:main',
             'cover-system = cover_sim.system_node:main',
+            'cover-record = cover_planner.record_node:main',
+            'cover-identify = cover_planner.identify_cli:main',
         ],
     },
 )

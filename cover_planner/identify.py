@@ -1,0 +1,305 @@
+"""Identify the cover's mode (frequency, damping, lever) from a recorded move; no ROS.
+
+The model is interface.md's q'' + 2 zeta wn q' + wn^2 q = -L theta''. theta'' comes from
+the measured hub angle by a fourth-order difference during the move (zero at rest, where
+it would be noise only), and the deflection at the samples is its convolution with the
+impulse response -L exp(-sigma t) sin(wd t) / wd: a second-order recursion. q is
+linear in L (and a sensor offset), so those are solved by least squares inside every
+evaluation (variable projection); wn and zeta are found on a grid fine enough for the
+narrowest resonance (zeta 0.005), then all four are polished by nonlinear least squares,
+whose covariance gives the uncertainties.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.signal import lfilter
+
+from cover_planner.vibration import Mode
+
+#: a move is where the hub is further from rest than this fraction of the move, or than
+#: this many standard deviations of the position noise
+MOTION_FRACTION = 1e-4
+NOISE_MULTIPLE = 5.0
+#: either side of the move, theta'' is still taken from the data for this fraction of the
+#: move's duration (its ends leave rest too slowly to be seen in the noise), at least 3 samples
+MOTION_PAD = 0.1
+#: free vibration needed after the move (two periods of the lowest mode of interest, 10 Hz)
+MIN_FREE_S = 0.2
+#: the recursion needs rest before the move
+MIN_REST_S = 0.005
+#: moves are told from rest by the angle's change over this window
+WINDOW_S = 0.01
+#: theta_(k-2..k+2) -> theta''_k T^2, error O(T^4)
+FOURTH_ORDER = np.array([-1.0, 16.0, -30.0, 16.0, -1.0]) / 12.0
+#: search grid: relative frequency step (half the narrowest resonance) and damping levels
+GRID_STEP = 0.0025
+GRID_DAMPING = (0.005, 0.02, 0.08)
+LOWEST_HZ = 1.0
+#: the free decay alone decides wn and zeta when it gives zeta to this relative sigma
+FREE_DECAY_TRUST = 0.05
+
+
+class IdentificationError(ValueError):
+    """The record cannot give the mode; the message says what is missing."""
+
+
+@dataclass(frozen=True)
+class Record:
+    """Hub angle (rad) and tip deflection (m) on one time base (s), uniformly sampled."""
+
+    time: np.ndarray
+    position: np.ndarray
+    deflection: np.ndarray
+
+    @property
+    def period(self) -> float:
+        return float(self.time[1] - self.time[0])
+
+
+@dataclass(frozen=True)
+class Identification:
+    """The estimated mode, one-sigma uncertainties, and the fit it came from."""
+
+    mode: Mode
+    frequency_std: float
+    damping_std: float
+    lever_std: float
+    offset: float
+    residual_rms: float
+    motion_start: float
+    motion_end: float
+    record: Record
+    fitted: np.ndarray
+
+    def as_json(self) -> dict:
+        return {'mode_frequency_hz': self.mode.frequency, 'mode_damping': self.mode.damping,
+                'mode_lever_m': self.mode.lever,
+                'mode_frequency_std_hz': self.frequency_std,
+                'mode_damping_std': self.damping_std, 'mode_lever_std_m': self.lever_std,
+                'deflection_offset_m': self.offset, 'residual_rms_m': self.residual_rms,
+                'motion_start_s': self.motion_start, 'motion_end_s': self.motion_end,
+                'samples': int(self.record.time.size)}
+
+    def yaml_snippet(self) -> str:
+        """One line of YAML (a flow mapping) for the planner's and the sim's parameters."""
+        m = self.mode
+        return (f'{{mode_frequency: {m.frequency:.6g}, mode_damping: {m.damping:.4g}, '
+                f'mode_lever: {m.lever:.4g}}}')
+
+
+def resample(state_time, position, deflection_time, deflection) -> Record:
+    """Both series on the deflection's time base made uniform (the sim stamps both alike,
+    so this only fills gaps); times from the first deflection sample."""
+    state_time, position = _sorted_unique(state_time, position)
+    deflection_time, deflection = _sorted_unique(deflection_time, deflection)
+    if deflection_time.size < 3:
+        raise IdentificationError('no tip deflection: fewer than 3 cover/tip_deflection samples')
+    if state_time.size < 3:
+        raise IdentificationError('no motion: fewer than 3 joint_states samples')
+    begin = max(state_time[0], deflection_time[0])
+    end = min(state_time[-1], deflection_time[-1])
+    period = float(np.median(np.diff(deflection_time)))
+    count = int(math.floor((end - begin) / period + 1e-6)) + 1
+    if count < 3:
+        raise IdentificationError('no overlap between joint_states and cover/tip_deflection')
+    t = begin + period * np.arange(count)
+    return Record(t - begin, np.interp(t, state_time, position),
+                  np.interp(t, deflection_time, deflection))
+
+
+def _sorted_unique(t, values) -> tuple[np.ndarray, np.ndarray]:
+    t, index = np.unique(np.asarray(t, dtype=float), return_index=True)
+    return t, np.asarray(values, dtype=float)[index]
+
+
+def position_noise(position: np.ndarray) -> float:
+    """Standard deviation of white position noise from the median second difference (robust
+    to the move, which has far fewer samples than the rest around it)."""
+    second = np.diff(position, 2)
+    return float(1.4826 * np.median(np.abs(second - np.median(second))) / math.sqrt(6.0))
+
+
+def motion_span(record: Record) -> tuple[int, int]:
+    """Indices of the first and last samples where the hub is away from both rests."""
+    tail = record.position[-max(3, record.time.size // 20):]
+    start, final = np.median(record.position[:3]), np.median(tail)
+    distance = abs(final - start)
+    threshold = max(MOTION_FRACTION * distance, NOISE_MULTIPLE * position_noise(record.position))
+    if not distance > threshold:
+        raise IdentificationError('no motion: the hub does not move in joint_states')
+    away_start = np.flatnonzero(np.abs(record.position - start) > threshold)
+    away_final = np.flatnonzero(np.abs(record.position - final) > threshold)
+    if away_start.size == 0 or away_final.size == 0:
+        raise IdentificationError('no motion: the hub does not move in joint_states')
+    return int(away_start[0]), int(away_final[-1])
+
+
+def moves(record: Record) -> list[tuple[int, int]]:
+    """Index spans of the moves: runs where the angle changes over WINDOW_S by more than
+    the position noise allows, runs closer than that merged."""
+    width = max(3, round(WINDOW_S / record.period))
+    if record.time.size <= 2 * width:
+        return []
+    windows = np.lib.stride_tricks.sliding_window_view(record.position, width)
+    changing = np.ptp(windows, axis=1) > 2.0 * NOISE_MULTIPLE * position_noise(record.position)
+    moving = np.zeros(record.time.size, bool)
+    for offset in range(width):
+        moving[offset:offset + changing.size] |= changing
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], moving.astype(np.int8), [0]))))
+    spans: list[list[int]] = []
+    for begin, end in zip(edges[::2], edges[1::2] - 1):
+        if spans and begin - spans[-1][1] <= width:
+            spans[-1][1] = int(end)
+        else:
+            spans.append([int(begin), int(end)])
+    return [(b, e) for b, e in spans]
+
+
+def one_move(record: Record, index: Optional[int] = None) -> tuple[Record, int]:
+    """The part of the record around one move (from the end of the one before to the start
+    of the one after) and that move's number: index, or by default the move that leaves the
+    largest free vibration."""
+    spans = moves(record)
+    if not spans:
+        raise IdentificationError('no motion: the hub does not move in joint_states')
+    if index is None:
+        after = [record.deflection[e:(spans[k + 1][0] if k + 1 < len(spans) else None)]
+                 for k, (_, e) in enumerate(spans)]
+        index = int(np.argmax([np.ptp(a) if a.size else 0.0 for a in after]))
+    if not 0 <= index < len(spans):
+        raise IdentificationError(f'no move {index}: the record has {len(spans)} moves '
+                                  f'(0-{len(spans) - 1})')
+    begin = spans[index - 1][1] + 1 if index > 0 else 0
+    end = spans[index + 1][0] if index + 1 < len(spans) else record.time.size
+    part = slice(begin, end)
+    return Record(record.time[part] - record.time[begin], record.position[part],
+                  record.deflection[part]), index
+
+
+def excitation(record: Record, first: int, last: int) -> tuple[np.ndarray, int]:
+    """theta'' (rad/s^2) at the samples by the fourth-order central difference within the
+    move (padded), zero at rest, where a difference would be noise only; and the index of
+    the first sample at rest after it."""
+    acceleration = np.zeros_like(record.position)
+    pad = max(3, int(MOTION_PAD * (last - first)))
+    begin, end = max(first - pad, 2), min(last + pad, record.time.size - 3)
+    window = np.lib.stride_tricks.sliding_window_view(record.position[begin - 2:end + 3], 5)
+    acceleration[begin:end + 1] = window @ FOURTH_ORDER / record.period ** 2
+    return acceleration, end + 1
+
+
+def unit_response(acceleration: np.ndarray, period: float, natural: float,
+                  damping: float) -> np.ndarray:
+    """Deflection per metre of lever at the samples: -integral g(s) theta''(t - s) ds with
+    g = exp(-sigma s) sin(wd s) / wd, by the trapezoid rule on the sampled g (a recursion)
+    plus its Euler-Maclaurin term T^2/12 g'(0) theta''(t), so the error is O(T^4)."""
+    sigma, damped = damping * natural, natural * math.sqrt(1.0 - damping * damping)
+    decay, phase = math.exp(-sigma * period), damped * period
+    numerator = [0.0, -period * decay * math.sin(phase) / damped]
+    trapezoid = lfilter(numerator, [1.0, -2.0 * decay * math.cos(phase), decay * decay],
+                        acceleration)
+    return trapezoid - (period * period / 12.0) * acceleration
+
+
+def _free(t: np.ndarray, natural: float, damping: float) -> np.ndarray:
+    """exp(-sigma t) (cos wd t, sin wd t) as two columns."""
+    envelope = np.exp(-damping * natural * t)
+    phase = natural * math.sqrt(1.0 - damping * damping) * t
+    return np.column_stack((envelope * np.cos(phase), envelope * np.sin(phase)))
+
+
+class _Model:
+    """q = L y + c during the move, q = L y + c + free vibration of its own after it.
+
+    The free vibration's amplitude and phase after the move are fitted (a, b) rather than
+    carried over from the response to a noisy theta'': the decay after the move is then a
+    clean free-decay fit for wn and zeta, and the move's forced response fixes L.
+    """
+
+    def __init__(self, record: Record, acceleration: np.ndarray, rest_from: int) -> None:
+        self.record, self.acceleration, self.rest_from = record, acceleration, rest_from
+        self.after = record.time[rest_from:] - record.time[rest_from]
+
+    def basis(self, natural: float, damping: float) -> np.ndarray:
+        """Columns y, 1, the free vibration after the move (2) and before it (2): a record
+        may begin with the cover still ringing from an earlier move."""
+        n, k = self.record.time.size, self.rest_from
+        columns = np.zeros((n, 6))
+        columns[:, 0] = unit_response(self.acceleration, self.record.period, natural, damping)
+        columns[:, 1] = 1.0
+        columns[k:, 2:4] = _free(self.after, natural, damping)
+        columns[:, 4:6] = _free(self.record.time, natural, damping)
+        columns[k:, 4:6] = 0.0  # after the move, columns 2-3 carry all free vibration
+        return columns
+
+    def residuals(self, natural: float, damping: float, rows: slice = slice(None)
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Residuals of the least-squares linear coefficients (L, c, a, b) over rows, the
+        coefficients and their covariance up to the residual variance."""
+        basis = self.basis(natural, damping)[rows]
+        if rows.start:  # after the move: c, a, b only
+            basis = basis[:, 1:4]
+        coefficients = np.linalg.lstsq(basis, self.record.deflection[rows], rcond=None)[0]
+        return (basis @ coefficients - self.record.deflection[rows], coefficients,
+                np.linalg.pinv(basis.T @ basis))
+
+    def ssr(self, natural: float, damping: float) -> float:
+        return float(np.sum(self.residuals(natural, damping)[0] ** 2))
+
+
+def _polish(model: _Model, natural: float, damping: float, rows: slice
+            ) -> tuple[np.ndarray, np.ndarray, float]:
+    """(wn, zeta), their standard deviations and the residual variance, by nonlinear least
+    squares over rows with the linear coefficients projected out."""
+    spread = max(float(np.std(model.record.deflection[rows])), 1e-15)
+    fit = least_squares(lambda p: model.residuals(p[0], p[1], rows)[0] / spread,
+                        [natural, damping], bounds=([0.0, 0.0], [np.inf, 0.999]),
+                        x_scale=[natural, max(damping, 1e-3)], method='trf')
+    count = fit.fun.size
+    variance = 2.0 * fit.cost / max(count - 2 - (3 if rows.start else 6), 1)
+    std = np.sqrt(np.abs(np.diag(np.linalg.pinv(fit.jac.T @ fit.jac) * variance)))
+    return fit.x, std, variance * spread ** 2
+
+
+def _grid_start(model: _Model) -> tuple[float, float]:
+    """(wn, zeta) of the least residual over the grid."""
+    highest = 0.2 / model.record.period  # five samples per period at least
+    naturals = 2.0 * math.pi * LOWEST_HZ * np.exp(
+        np.arange(0.0, math.log(highest / LOWEST_HZ), GRID_STEP))
+    return min(((natural, damping) for damping in GRID_DAMPING for natural in naturals),
+               key=lambda p: model.ssr(*p))
+
+
+def identify(record: Record) -> Identification:
+    """Fit frequency, damping and lever (and a deflection offset) to the whole record."""
+    first, last = motion_span(record)
+    motion_start, motion_end = float(record.time[first]), float(record.time[last])
+    if motion_start < MIN_REST_S:
+        raise IdentificationError('the record starts during the motion: joint_states must '
+                                  'begin at rest before the move')
+    free = record.time[-1] - motion_end
+    if free < MIN_FREE_S:
+        raise IdentificationError(f'too short a record after the move: {free:.3f} s of '
+                                  f'free vibration, at least {MIN_FREE_S} s needed')
+    model = _Model(record, *excitation(record, first, last))
+    start = _grid_start(model)
+    # the free decay alone is free of the position noise that theta'' carries into the
+    # forced response; where it is too faint to say (a vibration-free move), fit both
+    (natural, damping), std, _ = _polish(model, *start, slice(None))
+    free, free_std, _ = _polish(model, natural, damping, slice(model.rest_from, None))
+    if free_std[1] < FREE_DECAY_TRUST * free[1]:
+        (natural, damping), std = free, free_std
+    misfit, (lever, offset, *_), covariance = model.residuals(natural, damping)
+    variance = float(misfit @ misfit) / max(misfit.size - 8, 1)
+    if lever <= 0.0:
+        raise IdentificationError('the deflection does not follow the hub: the fitted lever '
+                                  f'is {lever:.3g} m; check the sign of cover/tip_deflection')
+    return Identification(Mode(natural / (2.0 * math.pi), damping, lever),
+                          std[0] / (2.0 * math.pi), std[1],
+                          math.sqrt(covariance[0, 0] * variance), offset, math.sqrt(variance),
+                          motion_start, motion_end, record, misfit + record.deflection)
