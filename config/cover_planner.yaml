@@ -42,6 +42,7 @@ controller:
     goal_tolerance: 0.00017
     goal_time: 0.5
     start_tolerance: 0.02
+    thread_priority: 50                 # SCHED_FIFO of the 1 kHz loop; 0 = ordinary
 
 sim:
   ros__parameters:
@@ -60,3 +61,4 @@ sim:
     noise_seed: 1
     time_mode: realtime                 # realtime | simulated
     step_timeout: 0.05
+    thread_priority: 50                 # SCHED_FIFO of the realtime loop; 0 = ordinary

@@ -25,7 +25,7 @@ from cover_planner.motor import MotorParameters
 from cover_planner.node_main import WarnOnce, run
 from cover_planner.node_params import Param, Settings
 from cover_planner.pid import PidGains
-from cover_planner.polling import Polled, ignore, run_periodically, take_all
+from cover_planner.polling import Polled, ignore, realtime_priority, run_periodically, take_all
 
 DEFAULT_GAINS = PidGains()
 
@@ -51,6 +51,8 @@ PARAMS = [
     Param('goal_tolerance', 1.7e-4, 'succeed within this of the last point (rad)',
           0.0, 1.0, low_open=True),
     Param('goal_time', 0.5, 'time after the end to reach goal_tolerance (s)', 0.0, 60.0),
+    Param('thread_priority', 50, 'SCHED_FIFO priority of the realtime loop thread, taken at '
+                                 'start (0 = ordinary scheduling), as ros2_control does', 0, 99),
     Param('start_tolerance', 0.02, 'refuse a trajectory starting farther from the measured '
                                    'position (rad)', 0.0, 10.0, low_open=True),
 ]
@@ -120,6 +122,9 @@ class Controller(Node):
     # the control period -----------------------------------------------------------------
     def _run(self) -> None:
         """Realtime: one tick per period boundary of the monotonic clock."""
+        problem = realtime_priority(self.settings['thread_priority'])
+        if problem:
+            self.get_logger().warning(problem)
         run_periodically(lambda: round(self._law.settings.period * 1e9), self._tick, self._stop,
                          self.context)
 

@@ -9,6 +9,7 @@ loop that sleeps until its next deadline, or when a request comes.
 """
 from __future__ import annotations
 
+import os
 import threading
 import time
 from typing import Any, Callable, Iterator
@@ -85,3 +86,17 @@ def run_periodically(period_ns: Callable[[], int], tick: Callable[[], None],
             if stop.is_set() or not context.ok():
                 return
             raise
+
+
+def realtime_priority(priority: int) -> str:
+    """Put the calling thread under SCHED_FIFO at priority (1-99), as ros2_control's
+    controller manager does for its loop, so that other processes cannot delay its
+    periods; returns '' or why not (the thread then keeps ordinary scheduling)."""
+    if priority <= 0:
+        return ''
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except OSError as error:
+        return (f'SCHED_FIFO priority {priority} refused ({error.strerror}): the loop runs '
+                f'with ordinary scheduling (set thread_priority 0 to silence this)')
+    return ''

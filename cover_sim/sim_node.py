@@ -28,7 +28,7 @@ from cover_planner.motor import MotorParameters
 from cover_planner.node_main import WarnOnce, run
 from cover_planner.node_params import Param, Settings
 from cover_planner.plant import Plant
-from cover_planner.polling import Polled, ignore, run_periodically, take_all
+from cover_planner.polling import Polled, ignore, realtime_priority, run_periodically, take_all
 from cover_planner.vibration import DEFAULT_DAMPING, DEFAULT_LEVER, Mode
 from cover_sim.drive import Drive
 
@@ -52,6 +52,8 @@ PARAMS = [
     Param('noise_seed', 1, 'seed of the position noise', 0, 2**31 - 1),
     Param('time_mode', 'realtime', 'realtime or simulated (publishes /clock)',
           choices=('realtime', 'simulated')),
+    Param('thread_priority', 50, 'SCHED_FIFO priority of the realtime loop thread, taken at '
+                                 'start (0 = ordinary scheduling), as ros2_control does', 0, 99),
     Param('step_timeout', 0.05, 'simulated mode: wall time to wait for a command (s)',
           0.0, 10.0, low_open=True),
     Param('mode_frequency', 0.0, "cover's first bending mode (Hz), 0 = rigid cover", 0.0, 1e4),
@@ -127,6 +129,9 @@ class Sim(Node):
 
     # realtime ---------------------------------------------------------------------------
     def _run(self) -> None:
+        problem = realtime_priority(self.settings['thread_priority'])
+        if problem:
+            self.get_logger().warning(problem)
         run_periodically(lambda: self._period_ns, self._step_realtime, self._stop, self.context)
 
     def _step_realtime(self) -> None:

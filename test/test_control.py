@@ -57,7 +57,7 @@ def test_follows_the_planned_open_within_a_thousandth_of_a_degree():
     assert loop.law.state == SUCCEEDED
     assert math.degrees(motion.max_error) < 1e-3
     assert abs(loop.plant.position - MOVE) < 1.7e-4
-    assert [level for level, _ in loop.law.take_events()] == ['ok', 'ok']
+    assert [level for level, *_ in loop.law.take_events()] == ['ok', 'ok']
 
 
 def test_prediction_removes_the_lag_of_late_feedback():
