@@ -37,8 +37,8 @@ class Limits:
 
     def items(self) -> list[tuple[str, float]]:
         """(name, bound) of the limits that are set, in Peaks order."""
-        return [(f.name, getattr(self, f.name)) for f in fields(self)
-                if getattr(self, f.name) is not None]
+        return [(name, getattr(self, name)) for name in _NAMES
+                if getattr(self, name) is not None]
 
     def without(self, name: str) -> 'Limits':
         """The same limits with one of them removed."""
@@ -58,3 +58,6 @@ class Limits:
             return None, 0.0
         name = max(ratios, key=ratios.__getitem__)
         return name, ratios[name]
+
+
+_NAMES = tuple(f.name for f in fields(Limits))

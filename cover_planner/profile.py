@@ -9,12 +9,14 @@ instead of theta2 keeps the profile defined when t1 == t2 (no cruise phase).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
 
 from cover_planner.motor import MotorParameters
+from cover_planner.phase import peak_of, phase_peaks
 
 #: derivative orders sampled by Profile.sample
 ORDERS = ('position', 'velocity', 'acceleration', 'jerk')
@@ -67,66 +69,19 @@ def horner(coeffs: np.ndarray, tau: np.ndarray) -> np.ndarray:
     return result
 
 
-def _padding_products(degree: int) -> np.ndarray:
-    """Matrices that multiply a polynomial of degree k by (s - 2)^(degree - k).
-
-    The extra roots at s = 2 lie outside (0, 1), so every row can share one
-    companion-matrix size; entry k serves polynomials of degree k.
-    """
-    products = np.zeros((degree + 1, degree + 1, degree + 1))
-    for k in range(degree + 1):
-        factor = np.poly1d([1.0, -2.0]) ** (degree - k)
-        ascending = factor.coeffs[::-1]
-        for j in range(k + 1):
-            products[k, j:j + ascending.size, j] = ascending
-    return products
-
-
-_PADDING = _padding_products(4)
-
-
-def _critical_values(polys: np.ndarray) -> np.ndarray:
-    """Largest |p(s)| of each row over the real roots of p'(s) in (0, 1).
-
-    Rows hold ascending coefficients in s, degree <= 5. Trailing coefficients
-    of p' below 1e-12 of its largest count as zero; p' is then padded to
-    degree 4 with roots outside (0, 1), so one batched eigenvalue call of
-    companion matrices serves every row. Roots that are complex or outside
-    (0, 1) are replaced by s = 0, an end point the caller considers anyway.
-    """
-    width = 5
-    derivative = np.zeros((len(polys), width))
-    derivative[:, :polys.shape[1] - 1] = polys[:, 1:] * np.arange(1, polys.shape[1])
-    scale = np.max(np.abs(derivative), axis=1, keepdims=True)
-    significant = np.abs(derivative) > 1e-12 * np.where(scale > 0.0, scale, 1.0)
-    degree = np.where(significant.any(axis=1),
-                      width - 1 - np.argmax(significant[:, ::-1], axis=1), 0)
-    trimmed = np.where(np.arange(width) <= degree[:, None], derivative, 0.0)
-    trimmed[degree == 0] = (1.0, 0.0, 0.0, 0.0, 0.0)
-    padded = np.einsum('rij,rj->ri', _PADDING[degree], trimmed)
-    companion = np.zeros((len(polys), width - 1, width - 1))
-    companion[:, 1:, :-1] = np.eye(width - 2)
-    companion[:, :, -1] = -padded[:, :-1] / padded[:, -1:]
-    roots = np.linalg.eigvals(companion)
-    inside = (np.abs(roots.imag) <= 1e-9) & (roots.real > 0.0) & (roots.real < 1.0)
-    points = np.where(inside, roots.real, 0.0)
-    return np.max(np.abs(horner(polys[:, None, :], points)), axis=1)
-
-
 def peak_abs(coeffs: np.ndarray, widths: np.ndarray) -> np.ndarray:
     """Largest |p(tau)| over 0 <= tau <= width of each piece, from the roots of p'.
 
-    coeffs has shape (..., pieces, degree + 1) and the result the leading
-    shape. Exact up to root-finding round-off: the candidates are the piece
-    ends and the real roots of p' inside each piece, found in the normalised
-    time s = tau / width, where the coefficients are well scaled.
+    coeffs has shape (..., pieces, degree + 1), degree <= 4 once trailing zeros
+    are dropped, and the result the leading shape. The candidates are the piece
+    ends and the real roots of p' inside each piece, found in closed form in the
+    normalised time s = tau / width, where the coefficients are well scaled.
     """
     degree = coeffs.shape[-1]
     normalised = coeffs * widths[:, None] ** np.arange(degree)
-    flat = normalised.reshape(-1, degree)
-    ends = np.maximum(np.abs(flat[:, 0]), np.abs(flat.sum(axis=1)))
-    per_piece = np.maximum(ends, _critical_values(flat))
-    return per_piece.reshape(normalised.shape[:-1]).max(axis=-1)
+    flat = normalised.reshape(-1, degree).tolist()
+    per_piece = np.array([peak_of(row) for row in flat])
+    return per_piece.reshape(normalised.shape[:-2] + (-1,)).max(axis=-1)
 
 
 class Samples(NamedTuple):
@@ -159,7 +114,6 @@ class Profile:
     t2: float
     cruise_velocity: float
     t3: float
-    _derivatives: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         values = (self.theta0, self.theta3, self.t1, self.theta1, self.t2,
@@ -169,13 +123,16 @@ class Profile:
         if not 0.0 < self.t1 <= self.t2 < self.t3:
             raise ValueError(
                 f'need 0 < t1 <= t2 < t3, got t1={self.t1!r}, t2={self.t2!r}, t3={self.t3!r}')
+
+    @cached_property
+    def _derivatives(self) -> np.ndarray:
+        """(4, 3, 6) coefficients of orders 0..3 of each phase, built on first use."""
         v = self.cruise_velocity
         accel, decel = quintic_hermite((self.theta0, self.theta2), (0.0, v), 0.0,
                                        (self.theta1, self.theta3), (v, 0.0), 0.0,
                                        (self.t1, self.t3 - self.t2))
         cruise = np.array([self.theta1, v, 0.0, 0.0, 0.0, 0.0])
-        object.__setattr__(self, '_derivatives',
-                           polynomial_derivatives(np.stack([accel, cruise, decel])))
+        return polynomial_derivatives(np.stack([accel, cruise, decel]))
 
     @property
     def theta2(self) -> float:
@@ -212,10 +169,23 @@ class Profile:
         return Samples(*(self.evaluate(t, order) for order in range(len(ORDERS))))
 
     def peaks(self, motor: MotorParameters = MotorParameters()) -> Peaks:
-        """Peak |velocity|, |acceleration|, |jerk|, |voltage| and |torque|, analytically."""
-        vel, acc, jerk = self._derivatives[1], self._derivatives[2], self._derivatives[3]
-        stacked = np.stack([vel, acc, jerk, motor.voltage(vel, acc), motor.torque(vel, acc)])
-        return Peaks(*(float(x) for x in peak_abs(stacked, self.widths)))
+        """Peak |velocity|, |acceleration|, |jerk|, |voltage| and |torque|, analytically.
+
+        The cruise phase's values are the phases' end values, so the two
+        quintic phases decide every peak.
+        """
+        cached = self.__dict__.get('_peaks')
+        if cached is not None and cached[0] == motor:
+            return cached[1]
+        v = self.cruise_velocity
+        decel_width = self.t3 - self.t2
+        constants = (motor.gain, motor.time_constant, motor.inertia, motor.damping)
+        accel = phase_peaks(self.theta1 - self.theta0, v * self.t1, self.t1, 1.0, *constants)
+        decel = phase_peaks(self.theta3 - self.theta2, v * decel_width, decel_width, -1.0,
+                            *constants)
+        peaks = Peaks(*map(max, accel, decel))
+        self.__dict__['_peaks'] = (motor, peaks)
+        return peaks
 
 
 def paper_profile(theta0: float, theta3: float, t3: float, b: float) -> Profile:

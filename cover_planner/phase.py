@@ -1,0 +1,154 @@
+"""One quintic phase of the profile in closed form, in pure-Python scalars.
+
+A phase of width h that moves by D and ends (or, time-reversed, starts) at the
+cruise velocity v is D P(s) + W Q(s) in the normalised time s = t / h, with
+W = v h, P the rest-to-rest unit quintic 10 s^3 - 15 s^4 + 6 s^5 and Q the unit
+quintic -4 s^3 + 7 s^4 - 3 s^5 that ends with unit velocity (eq. 13-16). Every
+derivative is then a polynomial in s of degree <= 4 whose extrema are roots of
+a polynomial of degree <= 3, solved here in closed form: a handful of floats
+per peak, no arrays. The deceleration phase is the acceleration phase run
+backwards, so it has the same velocity and the opposite acceleration
+(sign = -1 below).
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+#: trailing coefficients below this fraction of the largest count as zero
+NEGLIGIBLE = 1e-12
+
+
+class PhasePeaks(NamedTuple):
+    """Peak |velocity|, |acceleration|, |jerk|, |voltage| and |torque| of one phase."""
+
+    velocity: float
+    acceleration: float
+    jerk: float
+    voltage: float
+    torque: float
+
+
+def motion_coefficients(distance: float, w: float, h: float):
+    """Ascending coefficients in s of velocity, acceleration and jerk (SI, time t = s h)."""
+    a, b, c = distance / h, distance / h**2, distance / h**3
+    wv, wa, wj = w / h, w / h**2, w / h**3
+    velocity = (0.0, 0.0, 30.0 * a - 12.0 * wv, -60.0 * a + 28.0 * wv, 30.0 * a - 15.0 * wv)
+    acceleration = (0.0, 60.0 * b - 24.0 * wa, -180.0 * b + 84.0 * wa, 120.0 * b - 60.0 * wa)
+    jerk = (60.0 * c - 24.0 * wj, -360.0 * c + 168.0 * wj, 360.0 * c - 180.0 * wj)
+    return velocity, acceleration, jerk
+
+
+def polyval(coeffs, s: float) -> float:
+    """Horner's rule, ascending coefficients."""
+    value = 0.0
+    for c in reversed(coeffs):
+        value = value * s + c
+    return value
+
+
+def unit_roots(c0: float, c1: float = 0.0, c2: float = 0.0, c3: float = 0.0) -> list:
+    """Real roots in (0, 1) of c0 + c1 s + c2 s^2 + c3 s^3.
+
+    Coefficients below NEGLIGIBLE times the largest lower the degree. Closed
+    forms (trigonometric or Cardano for the cubic); a cubic's roots are
+    polished by one Newton step, which repairs the rounding of a nearly
+    vanishing c3.
+    """
+    tiny = NEGLIGIBLE * max(abs(c0), abs(c1), abs(c2), abs(c3))
+    if abs(c3) > tiny:
+        roots = []
+        for r in _cubic(c0 / c3, c1 / c3, c2 / c3):
+            slope = c1 + r * (2.0 * c2 + r * 3.0 * c3)
+            if slope != 0.0:
+                r -= (c0 + r * (c1 + r * (c2 + r * c3))) / slope
+            if 0.0 < r < 1.0:
+                roots.append(r)
+        return roots
+    if abs(c2) > tiny:
+        return [r for r in _quadratic(c0, c1, c2) if 0.0 < r < 1.0]
+    if abs(c1) > tiny and 0.0 < -c0 / c1 < 1.0:
+        return [-c0 / c1]
+    return []
+
+
+def _quadratic(c0: float, c1: float, c2: float) -> list:
+    disc = c1 * c1 - 4.0 * c2 * c0
+    if disc < 0.0:
+        return []
+    # the stable pair: no cancellation in either root
+    q = -0.5 * (c1 + math.copysign(math.sqrt(disc), c1))
+    if q == 0.0:
+        return [0.0]
+    return [q / c2, c0 / q]
+
+
+def _cubic(a0: float, a1: float, a2: float) -> list:
+    """Real roots of s^3 + a2 s^2 + a1 s + a0."""
+    shift = a2 / 3.0
+    p = a1 - a2 * shift
+    q = 2.0 * shift**3 - a1 * shift + a0
+    if p == 0.0:
+        return [-math.copysign(abs(q) ** (1.0 / 3.0), q) - shift]
+    disc = (q / 2.0) ** 2 + (p / 3.0) ** 3
+    if disc > 0.0:
+        root = math.sqrt(disc)
+        u = -q / 2.0 + math.copysign(root, -q)
+        u = math.copysign(abs(u) ** (1.0 / 3.0), u)
+        return [u - p / (3.0 * u) - shift]
+    radius = 2.0 * math.sqrt(-p / 3.0)
+    angle = math.acos(max(-1.0, min(1.0, 3.0 * q / (p * radius)))) / 3.0
+    return [radius * math.cos(angle - 2.0 * math.pi * k / 3.0) - shift for k in range(3)]
+
+
+def _derivative(coeffs) -> tuple:
+    return tuple(k * c for k, c in enumerate(coeffs) if k > 0)
+
+
+def peak_of(coeffs) -> float:
+    """Largest |p(s)| over 0 <= s <= 1 (degree <= 4), from the ends and the roots of p'."""
+    best = max(abs(coeffs[0]), abs(sum(coeffs)))
+    derivative = _derivative(coeffs)
+    if len(derivative) > 4 and any(derivative[4:]):
+        raise ValueError(f'degree {len(derivative)} > 4: {coeffs!r}')
+    if any(derivative):
+        for s in unit_roots(*derivative[:4]):
+            best = max(best, abs(polyval(coeffs, s)))
+    return best
+
+
+def _quartic_peak(e1: float, e2: float, e3: float, e4: float) -> float:
+    """Largest |e1 s + e2 s^2 + e3 s^3 + e4 s^4| over 0 <= s <= 1."""
+    best = abs(e1 + e2 + e3 + e4)
+    for s in unit_roots(e1, 2.0 * e2, 3.0 * e3, 4.0 * e4):
+        best = max(best, abs(s * (e1 + s * (e2 + s * (e3 + s * e4)))))
+    return best
+
+
+def phase_peaks(distance: float, w: float, h: float, sign: float, gain: float,
+                time_constant: float, inertia: float, damping: float) -> PhasePeaks:
+    """Exact peaks of one phase; sign is +1 for acceleration, -1 for deceleration.
+
+    Voltage (eq. 24 solved for u) and torque (eq. 21) are the motor's linear
+    combinations of velocity and the phase's signed acceleration, quartics in s.
+    Velocity and acceleration vanish together at s = 0; acceleration
+    s (1 - s)(alpha + beta s) has its one inner velocity extremum at -alpha/beta.
+    """
+    (_, _, v2, v3, v4), (_, a1, a2, a3), (j0, j1, j2) = motion_coefficients(distance, w, h)
+    end_velocity = v2 + v3 + v4
+    velocity = abs(end_velocity)
+    beta = -a3
+    if beta != 0.0 and 0.0 < -a1 / beta < 1.0:
+        s = -a1 / beta
+        velocity = max(velocity, abs(s * s * (v2 + s * (v3 + s * v4))))
+    acceleration = 0.0
+    for s in unit_roots(j0, j1, j2):
+        acceleration = max(acceleration, abs(s * (a1 + s * (a2 + s * a3))))
+    jerk = max(abs(j0), abs(j0 + j1 + j2))
+    if j2 != 0.0 and 0.0 < -j1 / (2.0 * j2) < 1.0:
+        jerk = max(jerk, abs(j0 - j1 * j1 / (4.0 * j2)))
+    kv, ka = 1.0 / gain, sign * time_constant / gain
+    voltage = _quartic_peak(ka * a1, kv * v2 + ka * a2, kv * v3 + ka * a3, kv * v4)
+    kv, ka = damping, sign * inertia
+    torque = _quartic_peak(ka * a1, kv * v2 + ka * a2, kv * v3 + ka * a3, kv * v4)
+    return PhasePeaks(velocity, acceleration, jerk, voltage, torque)
