@@ -25,31 +25,22 @@ optimality, not safety: min-time durations come out within about 1e-6
 """
 from __future__ import annotations
 
-import functools
 import math
-from dataclasses import dataclass
 from typing import Callable, Optional
 
 import numpy as np
 from scipy import optimize
 
+from cover_planner.family import RATIO_RANGE, Shape, phase_times, shape_of, shortest_time
 from cover_planner.limits import Limits
-from cover_planner.profile import TIME_RESOLUTION, Profile, horner, on_time_grid, polynomial_derivatives, \
-    quintic_hermite
+from cover_planner.phase import peak_of
+from cover_planner.profile import TIME_RESOLUTION, Profile, on_time_grid
 from cover_planner.motor import MotorParameters
 
 #: a11 over the acceleration phase's mean velocity at the optimum (derivation above)
 OPTIMAL_VELOCITY_RATIO = 11.0 / 6.0
 #: peak |acceleration| of the optimum is this times |theta3 - theta0| / t3^2
 OPTIMAL_PEAK_FACTOR = 5.76
-
-ETA_RANGE = (0.005, 0.5)
-#: r = a11 t1 / (theta1 - theta0) with no acceleration reversal in a phase
-SHAPE_RATIO_RANGE = (5.0 / 3.0, 5.0 / 2.0)
-GRID = 24
-SAMPLES = 49
-POLISH_SAMPLES = 1025
-
 
 def symmetric_profile(theta0: float, theta3: float, t3: float,
                       eta: float, rho: float) -> Profile:
@@ -73,123 +64,6 @@ def optimal_profile(theta0: float, theta3: float, t3: float) -> Profile:
     return symmetric_profile(theta0, theta3, t3, 0.5, OPTIMAL_VELOCITY_RATIO)
 
 
-def rho_bounds(eta):
-    """Cruise speed ratios rho whose phases never reverse their acceleration.
-
-    With r = a11 t1 / (theta1 - theta0), the bracket (60 - 24 r) + (60 r - 120) s
-    stays >= 0 on 0 <= s <= 1 exactly when 5/3 <= r <= 5/2: the velocity then
-    rises monotonically to a11 and the cover never backs up or overshoots.
-    rho = r / (2 eta + r (1 - 2 eta)) maps r to this family's rho.
-    """
-    eta = np.asarray(eta, dtype=float)
-    return tuple(r / (2.0 * eta + r * (1.0 - 2.0 * eta)) for r in SHAPE_RATIO_RANGE)
-
-
-@functools.lru_cache(maxsize=8)
-def _basis(samples: int) -> np.ndarray:
-    """Derivatives 1..3 of the unit Hermite bases P (end position) and Q (end velocity)."""
-    unit = np.stack([quintic_hermite(0, 0, 0, 1, 0, 0, 1), quintic_hermite(0, 0, 0, 0, 1, 0, 1)])
-    s = np.linspace(0.0, 1.0, samples)
-    return horner(polynomial_derivatives(unit)[1:, :, None, :], s)
-
-
-@dataclass(frozen=True)
-class _Shapes:
-    """Sampled motion of symmetric shapes for a unit move in unit time.
-
-    Holds the acceleration phase; the deceleration phase mirrors it with the
-    acceleration's sign flipped, and the cruise equals its end point.
-    """
-
-    velocity: np.ndarray
-    acceleration: np.ndarray
-    jerk: np.ndarray
-
-    @classmethod
-    def of(cls, eta, rho, samples: int) -> '_Shapes':
-        eta = np.asarray(eta, dtype=float)[..., None]
-        rho = np.asarray(rho, dtype=float)[..., None]
-        displacement = 0.5 * (1.0 - rho * (1.0 - 2.0 * eta))
-        end_velocity = rho * eta
-        basis = _basis(samples)
-        motion = [(displacement * basis[k, 0] + end_velocity * basis[k, 1]) / eta ** (k + 1)
-                  for k in range(3)]
-        return cls(*motion)
-
-    def peaks(self, distance: float, t3: float, motor: MotorParameters) -> dict[str, np.ndarray]:
-        """Sampled peak magnitudes of a move of |distance| in t3."""
-        vel = distance / t3 * self.velocity
-        acc = distance / t3**2 * self.acceleration
-        mirrored = np.concatenate([acc, -acc], axis=-1)
-        both = np.concatenate([vel, vel], axis=-1)
-        return {
-            'velocity': np.abs(vel).max(axis=-1),
-            'acceleration': np.abs(acc).max(axis=-1),
-            'jerk': distance / t3**3 * np.abs(self.jerk).max(axis=-1),
-            'voltage': np.abs(motor.voltage(both, mirrored)).max(axis=-1),
-            'torque': np.abs(motor.torque(both, mirrored)).max(axis=-1),
-        }
-
-    def shortest_time(self, distance: float, limits: Limits,
-                      motor: MotorParameters) -> np.ndarray:
-        """Least t3 at which each sampled shape meets every limit."""
-        vel, acc = self.velocity, self.acceleration
-        both_v = np.concatenate([vel, vel], axis=-1)
-        both_a = np.concatenate([acc, -acc], axis=-1)
-        inverse = np.full(vel.shape[:-1], np.inf)
-        for name, bound in limits.items():
-            # each peak is |p x + q x^2| in x = 1/t3 (velocity: q = 0, jerk: cubic)
-            if name == 'jerk':
-                reach = np.cbrt(bound / (distance * np.abs(self.jerk).max(axis=-1)))
-            else:
-                p, q = {
-                    'velocity': (both_v, 0.0 * both_a),
-                    'acceleration': (0.0 * both_v, both_a),
-                    'voltage': (both_v / motor.gain, motor.time_constant * both_a / motor.gain),
-                    'torque': (motor.damping * both_v, motor.inertia * both_a),
-                }[name]
-                reach = _first_crossing(distance * p, distance * q, bound).min(axis=-1)
-            inverse = np.minimum(inverse, reach)
-        return 1.0 / inverse
-
-
-def _first_crossing(p: np.ndarray, q: np.ndarray, bound: float) -> np.ndarray:
-    """Smallest x > 0 with |p x + q x^2| = bound, elementwise (inf if never)."""
-    best = np.full(np.broadcast(p, q).shape, np.inf)
-    for level in (bound, -bound):
-        with np.errstate(divide='ignore', invalid='ignore'):
-            disc = p * p + 4.0 * q * level
-            root = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
-            linear = np.where(p != 0.0, level / p, np.nan)
-            for x in ((-p + root) / (2.0 * q), (-p - root) / (2.0 * q)):
-                x = np.where(q == 0.0, linear, x)
-                best = np.where((x > 0.0) & (x < best), x, best)
-    return best
-
-
-def _grid() -> tuple[np.ndarray, np.ndarray]:
-    eta = np.linspace(*ETA_RANGE, GRID)
-    lower, upper = rho_bounds(eta)
-    fraction = np.linspace(0.0, 1.0, GRID)
-    return (np.repeat(eta, GRID),
-            (lower[:, None] + fraction[None, :] * (upper - lower)[:, None]).ravel())
-
-
-def _polish(objective: Callable[[float, float], float], eta: float, rho: float) -> tuple[float, float]:
-    """Nelder-Mead over (eta, fraction of the rho range) from a grid point."""
-    lower, upper = (float(x) for x in rho_bounds(eta))
-    start = (eta, (rho - lower) / (upper - lower) if upper > lower else 0.0)
-
-    def unpack(x):
-        e = min(max(x[0], ETA_RANGE[0]), ETA_RANGE[1])
-        lo, hi = (float(v) for v in rho_bounds(e))
-        return e, lo + min(max(x[1], 0.0), 1.0) * (hi - lo)
-
-    result = optimize.minimize(lambda x: objective(*unpack(x)), start, method='Nelder-Mead',
-                               options={'xatol': 1e-7, 'fatol': 1e-12, 'maxiter': 400})
-    return unpack(result.x)
-
-
 def fits(profile: Profile, limits: Limits, motor: MotorParameters) -> bool:
     """Whether the profile's exact peaks are all within the limits."""
     return limits.worst(profile.peaks(motor))[1] <= 1.0
@@ -198,69 +72,81 @@ def fits(profile: Profile, limits: Limits, motor: MotorParameters) -> bool:
 def best_within_limits(theta0: float, theta3: float, t3: float, limits: Limits,
                        motor: MotorParameters) -> Optional[Profile]:
     """Least peak |acceleration| profile of duration t3 that meets every limit (an
-    acceleration limit included); None if no symmetric profile does."""
+    acceleration limit included); None if no member of the family does."""
+    return limited_optimum(theta0, theta3, t3, limits, motor)[0]
+
+
+def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
+                    motor: MotorParameters) -> tuple[Optional[Profile], Optional[Profile]]:
+    """best_within_limits, and the minimum-time profile if it had to be computed.
+
+    The least peak acceleration within the other limits at t3: SLSQP over the
+    four shape parameters and an acceleration level, with every phase's
+    acceleration below the level and every phase's shortest time under the
+    other limits (family.phase_times) within t3, from the closed-form optimum
+    and the minimum-time shape. A result a rounding error outside its limits
+    moves toward the minimum-time shape until its exact peaks fit
+    (feasible_edge).
+    """
     others = limits.without('acceleration')
     best = optimal_profile(theta0, theta3, t3)
-    if not fits(best, others, motor):
-        best = _least_acceleration(theta0, theta3, t3, others, motor)
-    if best is not None and fits(best, limits, motor):
-        return best
-    # Near the shortest duration the feasible set is a sliver that sampled search can
-    # miss: the shortest profile, slowed down to t3, meets every limit there.
-    fastest = minimum_time(theta0, theta3, limits, motor)
+    if fits(best, others, motor):
+        return (best if fits(best, limits, motor) else None), None
+    fastest = minimum_time(theta0, theta3, others, motor)
     if fastest.t3 > t3:
-        return None
-    slowed = symmetric_profile(theta0, theta3, t3, fastest.t1 / fastest.t3,
-                               fastest.cruise_velocity * fastest.t3 / (theta3 - theta0))
-    return slowed if fits(slowed, limits, motor) else None
-
-
-def _least_acceleration(theta0: float, theta3: float, t3: float, others: Limits,
-                        motor: MotorParameters) -> Optional[Profile]:
-    """Grid, polish and exact rho: least peak acceleration within the other limits."""
+        return None, fastest
     distance = abs(theta3 - theta0)
-    eta, rho = _grid()
-    peaks = _Shapes.of(eta, rho, SAMPLES).peaks(distance, t3, motor)
-    violation = np.max([peaks[name] / bound for name, bound in others.items()], axis=0)
-    feasible = violation <= 1.0
-    if not feasible.any():
-        return None
-    pick = int(np.argmin(np.where(feasible, peaks['acceleration'], np.inf)))
+    anchor = shape_of(fastest)
 
-    def penalised(e, r):
-        p = _Shapes.of(e, r, POLISH_SAMPLES).peaks(distance, t3, motor)
-        excess = max(p[name] / bound for name, bound in others.items()) - 1.0
-        return float(p['acceleration'] * (1.0 + 1e3 * max(excess, 0.0)))
+    last: list = []
 
-    eta_best, _ = _polish(penalised, eta[pick], rho[pick])
-    for eta_try in (eta_best, float(eta[pick])):
-        found = _exact_rho(theta0, theta3, t3, eta_try, others, motor)
-        if found is not None:
-            return found
-    return None
+    def constraints(x: np.ndarray) -> np.ndarray:
+        shape = Shape(*(float(v) for v in x[:4]))
+        last[:] = phase_times(shape, distance, others, motor, last)
+        return np.array([x[4] - a / OPTIMAL_PEAK_FACTOR for a in _unit_accelerations(shape)]
+                        + [1.0 - t / t3 for t in last] + [1.0 - x[0] - x[1]])
+
+    def level(shape: Shape) -> float:
+        inside = shortest_time(shape, distance, others, motor) <= t3
+        return max(_unit_accelerations(shape)) if inside else math.inf
+
+    candidates = [anchor] + [_slsqp(constraints, start, max(_unit_accelerations(start))
+                                    / OPTIMAL_PEAK_FACTOR) for start in (OPTIMAL_SHAPE, anchor)]
+    found = min(candidates, key=level)
+    profile = _fitted(found, anchor, lambda z: z.profile(theta0, theta3, t3), others, motor)
+    return (profile if fits(profile, limits, motor) else None), fastest
 
 
-def _exact_rho(theta0, theta3, t3, eta, others: Limits, motor) -> Optional[Profile]:
-    """At a fixed eta, the rho of least exact peak acceleration meeting the limits exactly.
+def _unit_accelerations(shape: Shape) -> list:
+    """Peak |acceleration| of each phase for a unit move in unit time."""
+    return [peak_of(coeffs[1]) for coeffs, _ in shape.scaled()]
 
-    Every peak is convex in rho (the profile is affine in rho), so the
-    constrained optimum is the unconstrained one or lies where the limits
-    first bind between it and the least-violating rho.
-    """
-    lower, upper = (float(x) for x in rho_bounds(eta))
-    make = lambda rho: symmetric_profile(theta0, theta3, t3, eta, rho)  # noqa: E731
-    excess = lambda rho: others.worst(make(rho).peaks(motor))[1] - 1.0  # noqa: E731
-    options = {'xatol': 1e-10 * upper}
-    rho_acc = optimize.minimize_scalar(lambda r: make(r).peaks(motor).acceleration,
-                                       bounds=(lower, upper), method='bounded',
-                                       options=options).x
-    if excess(rho_acc) <= 0.0:
-        return make(rho_acc)
-    rho_fit = optimize.minimize_scalar(excess, bounds=(lower, upper), method='bounded',
-                                       options=options).x
-    if excess(rho_fit) > 0.0:
-        return None
-    return make(feasible_edge(excess, rho_fit, rho_acc))
+
+def _fitted(shape: Shape, anchor: Shape, make: Callable[[Shape], Profile], limits: Limits,
+            motor: MotorParameters) -> Profile:
+    """make(shape), or if its exact peaks exceed the limits, make of the point toward
+    anchor (whose profile fits) nearest to shape where they fit."""
+    blend = lambda w: Shape(*(a + w * (b - a) for a, b in zip(shape, anchor)))  # noqa
+    excess = lambda w: limits.worst(make(blend(w)).peaks(motor))[1] - 1.0  # noqa: E731
+    if excess(0.0) <= 0.0:
+        return make(shape)
+    return make(blend(feasible_edge(excess, 1.0, 0.0)))
+
+
+def _slsqp(constraints: Callable[[np.ndarray], np.ndarray], start: Shape,
+           level: float) -> Shape:
+    """Least level x[4] over shapes x[:4] with constraints(x) >= 0 (SLSQP), from start."""
+    low, high = RATIO_RANGE
+    bounds = [(1e-3, 1.0), (1e-3, 1.0), (low, high), (low, high), (0.0, None)]
+    result = optimize.minimize(lambda x: x[4], np.array([*start, level]),
+                               jac=lambda x: _LEVEL_GRADIENT, method='SLSQP', bounds=bounds,
+                               constraints=[{'type': 'ineq', 'fun': constraints}],
+                               options={'ftol': 1e-13, 'maxiter': 60})
+    x = np.clip(result.x[:4], [b[0] for b in bounds[:4]], [b[1] for b in bounds[:4]])
+    return Shape(*(float(v) for v in x))
+
+
+_LEVEL_GRADIENT = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
 
 
 def feasible_edge(excess: Callable[[float], float], inside: float, outside: float) -> float:
@@ -287,6 +173,9 @@ def shortest_duration(make: Callable[[float], Profile], estimate: float, limits:
     rest-to-rest shapes scaled in time.
     """
     excess = lambda t3: limits.worst(make(t3).peaks(motor))[1] - 1.0  # noqa: E731
+    on_grid = math.ceil(estimate / TIME_RESOLUTION) * TIME_RESOLUTION
+    if excess(on_grid) <= 0.0 and excess(on_grid - TIME_RESOLUTION) > 0.0:
+        return on_grid
     low, high = estimate, estimate
     for _ in range(400):
         if excess(low) > 0.0:
@@ -308,17 +197,34 @@ def shortest_duration(make: Callable[[float], Profile], estimate: float, limits:
 
 def minimum_time(theta0: float, theta3: float, limits: Limits,
                  motor: MotorParameters) -> Profile:
-    """Shortest symmetric profile within every limit ("open as fast as possible")."""
+    """Shortest profile of the four-parameter family within every limit ("open as fast
+    as possible").
+
+    SLSQP over the four shape parameters and a duration that every phase's
+    shortest time under every limit (family.phase_times) stays below, from the
+    closed-form optimum and an asymmetric start; the exact shortest time of the
+    best shape on the nanosecond grid is the answer.
+    """
     if not limits:
         raise ValueError('minimum time needs at least one limit')
     distance = abs(theta3 - theta0)
-    eta, rho = _grid()
-    times = _Shapes.of(eta, rho, SAMPLES).shortest_time(distance, limits, motor)
-    pick = int(np.argmin(times))
+    duration = lambda shape: shortest_time(shape, distance, limits, motor)  # noqa: E731
+    scale = duration(OPTIMAL_SHAPE)
 
-    def duration(e, r):
-        return float(_Shapes.of(e, r, POLISH_SAMPLES).shortest_time(distance, limits, motor))
+    last: list = []
 
-    eta_best, rho_best = _polish(duration, eta[pick], rho[pick])
-    make = lambda t3: symmetric_profile(theta0, theta3, t3, eta_best, rho_best)  # noqa: E731
-    return make(shortest_duration(make, duration(eta_best, rho_best), limits, motor))
+    def constraints(x: np.ndarray) -> np.ndarray:
+        last[:] = phase_times(Shape(*(float(v) for v in x[:4])), distance, limits, motor, last)
+        return np.array([x[4] - t / scale for t in last] + [1.0 - x[0] - x[1]])
+
+    starts = (OPTIMAL_SHAPE, ASYMMETRIC_SHAPE)
+    best = min([*starts, *(_slsqp(constraints, s, duration(s) / scale) for s in starts)],
+               key=duration)
+    make = lambda t3: best.profile(theta0, theta3, t3)  # noqa: E731
+    return make(shortest_duration(make, duration(best), limits, motor))
+
+
+#: the closed-form optimum as a shape, and one with a cruise phase: the search's starts
+OPTIMAL_SHAPE = Shape(0.5, 0.5, 1.0 / OPTIMAL_VELOCITY_RATIO, 1.0 / OPTIMAL_VELOCITY_RATIO)
+#: a shorter deceleration phase that overshoots a11 a little: where voltage binds
+ASYMMETRIC_SHAPE = Shape(0.35, 0.45, 0.6, 0.7)
