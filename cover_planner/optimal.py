@@ -107,7 +107,8 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
                         + [1.0 - t / t3 for t in last] + [1.0 - x[0] - x[1]])
 
     def level(shape: Shape) -> float:
-        inside = shortest_time(shape, distance, others, motor) <= t3
+        # within the solver's tolerance: _fitted below settles the last digits
+        inside = shortest_time(shape, distance, others, motor) <= t3 * (1.0 + 1e-9)
         return max(_unit_accelerations(shape)) if inside else math.inf
 
     candidates = [anchor] + [_slsqp(constraints, start, max(_unit_accelerations(start))

@@ -6,9 +6,10 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from scipy import optimize
 
+from cover_planner.family import shortest_time
 from cover_planner.limits import Limits
-from cover_planner.optimal import (OPTIMAL_PEAK_FACTOR, best_within_limits, minimum_time,
-                                   optimal_profile)
+from cover_planner.optimal import (OPTIMAL_PEAK_FACTOR, OPTIMAL_SHAPE, best_within_limits,
+                                   minimum_time, optimal_profile)
 from cover_planner.plan import Method, PlanRequest, PlanStatus, plan
 from cover_planner.profile import Profile, paper_profile
 from cover_planner.search import subsection_search
@@ -121,8 +122,10 @@ def test_infeasible_limit_is_named_with_the_shortest_feasible_duration():
     result = plan(PlanRequest(0.0, MOVE, 0.2, limits=Limits(torque=1.0)))
     assert result.status is PlanStatus.INFEASIBLE
     assert result.binding_limit == 'torque'
-    assert 'torque' in result.message and '0.2068' in result.message
-    assert result.shortest_duration == pytest.approx(0.206837, abs=1e-6)
+    assert 'torque' in result.message and f'{result.shortest_duration:.6f}' in result.message
+    assert result.shortest_duration == minimum_time(0.0, MOVE, Limits(torque=1.0), MOTOR).t3
+    # the symmetric family needs 0.206837 s; damping lets the deceleration be shorter
+    assert 0.2067 < result.shortest_duration < 0.206837
     fast = plan(PlanRequest(0.0, MOVE, result.shortest_duration, limits=Limits(torque=1.0)))
     assert fast.ok and fast.peaks.torque <= 1.0
 
@@ -141,7 +144,10 @@ def test_min_time_with_table_one_defaults_beats_the_paper():
     result = plan(PlanRequest(0.0, MOVE, min_time=True))
     assert result.ok and result.binding_limit == 'torque'
     assert result.profile.t3 < 0.2
-    assert result.profile.t3 == pytest.approx(0.18353203, rel=1e-6)
+    # the closed-form optimum's shape scaled to its torque limit: 0.183532 s; damping makes
+    # deceleration need less torque, so an asymmetric profile is a little faster
+    symmetric = shortest_time(OPTIMAL_SHAPE, MOVE, Limits.table_one(), MOTOR)
+    assert symmetric * (1 - 1e-3) < result.profile.t3 < symmetric
     assert result.peaks.torque <= 1.27
     assert 1.0 - result.peaks.torque / 1.27 <= grid_slack(result.profile)
     assert result.peaks.voltage <= 24.0

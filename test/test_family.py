@@ -1,0 +1,134 @@
+"""Min-time and fixed-time with limits against an independent search of the whole family.
+
+The oracle is a multi-start Nelder-Mead over the four free parameters of eq. 10-17
+(t1, t3 - t2, theta1 and the cruise velocity, asymmetric and unrestricted; for
+min-time the duration too), with an exact penalty on the limits, scored by
+Profile.peaks alone; the product must never be worse than it by more than 1e-4.
+"""
+import math
+
+import numpy as np
+import pytest
+from scipy import optimize
+
+from cover_planner.family import Shape, phase_times, shortest_time
+from cover_planner.limits import Limits
+from cover_planner.motor import MotorParameters
+from cover_planner.optimal import best_within_limits, minimum_time
+from cover_planner.profile import Profile
+
+MOTOR = MotorParameters()
+STARTS = [(0.5, 0.5, 0.5, 1.83), (0.35, 0.45, 0.3, 1.6), (0.3, 0.3, 0.15, 1.4)]
+
+
+def free_profile(x, move, t3):
+    """Any member of the four-parameter family: t1, t3 - t2, theta1 and a11, normalised."""
+    t1, tail, theta1, rho = x
+    if not (0 < t1 and 0 < tail and t1 + tail <= 1):
+        return None
+    t1, t2 = t1 * t3, (1 - tail) * t3
+    return Profile(0.0, move, t1, theta1 * move, max(t1, t2), rho * move / t3, t3)
+
+
+def worst(x, move, t3, limits):
+    profile = free_profile(x, move, t3)
+    return math.inf if profile is None else limits.worst(profile.peaks(MOTOR))[1]
+
+
+def nelder_mead(objective, starts):
+    best = math.inf
+    for start in starts:
+        result = optimize.minimize(objective, start, method='Nelder-Mead',
+                                   options={'xatol': 1e-8, 'fatol': 1e-11, 'maxiter': 700})
+        best = min(best, result.fun)
+    return best
+
+
+def random_cases(kind, count, seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        move = math.radians(rng.uniform(30.0, 180.0))
+        if kind == 'voltage':
+            limits = Limits(voltage=rng.uniform(6.0, 12.0), torque=1.27)
+        elif kind == 'torque':
+            limits = Limits(voltage=24.0, torque=rng.uniform(0.5, 1.5))
+        else:
+            limits = Limits(velocity=rng.uniform(8.0, 16.0), torque=1.27)
+        yield move, limits
+
+
+CASES = [case for kind, seed in (('voltage', 1), ('torque', 2), ('velocity', 3))
+         for case in random_cases(kind, 2, seed)]
+
+
+@pytest.mark.parametrize('move, limits', CASES)
+def test_min_time_is_never_worse_than_a_free_search(move, limits):
+    found = minimum_time(0.0, move, limits, MOTOR)
+    assert limits.worst(found.peaks(MOTOR))[1] <= 1.0
+    guess = found.t3
+
+    def penalised(x):
+        # the duration (in units of guess) is the fifth free parameter
+        excess = worst(x[:4], move, x[4] * guess, limits) - 1.0 if x[4] > 0 else math.inf
+        return x[4] * (1 + 1e3 * max(excess, 0.0))
+
+    oracle = nelder_mead(penalised, [(*start, 1.05) for start in STARTS]) * guess
+    assert found.t3 <= oracle * (1 + 1e-4), (found.t3, oracle)
+
+
+@pytest.mark.parametrize('move, limits', CASES)
+def test_fixed_time_with_limits_is_never_worse_than_a_free_search(move, limits):
+    t3 = round(minimum_time(0.0, move, limits, MOTOR).t3 * 1.15, 6)
+    found = best_within_limits(0.0, move, t3, limits, MOTOR)
+    assert found is not None and found.t3 == t3
+    assert limits.worst(found.peaks(MOTOR))[1] <= 1.0
+
+    def penalised(x):
+        profile = free_profile(x, move, t3)
+        if profile is None:
+            return math.inf
+        peaks = profile.peaks(MOTOR)
+        return peaks.acceleration * (1 + 1e3 * max(limits.worst(peaks)[1] - 1.0, 0.0))
+
+    oracle = nelder_mead(penalised, STARTS)
+    assert found.peaks(MOTOR).acceleration <= oracle * (1 + 1e-4)
+
+
+def test_voltage_binding_min_time_is_asymmetric_and_beats_the_symmetric_family():
+    """9 V and Table I torque: the deceleration needs less voltage, so it is shorter."""
+    limits = Limits(voltage=9.0, torque=1.27)
+    move = math.radians(120.0)
+    found = minimum_time(0.0, move, limits, MOTOR)
+    symmetric = min(shortest_time(Shape(eta, eta, ratio, ratio), move, limits, MOTOR)
+                    for eta in np.linspace(0.2, 0.5, 31) for ratio in np.linspace(0.4, 0.6, 21))
+    assert found.t3 < symmetric * (1 - 5e-3)
+    assert found.t3 - found.t2 < found.t1 * 0.9 or found.t3 - found.t2 > found.t1 * 1.1
+    ratios = limits.ratios(found.peaks(MOTOR))
+    assert max(ratios.values()) <= 1.0 and min(ratios.values()) > 1.0 - 1e-6
+
+
+def test_phase_times_meet_their_limit_exactly():
+    """Each phase's time from the root finder puts that phase's peak on its bound."""
+    shape = Shape(0.3, 0.4, 0.55, 0.7)
+    limits = Limits(velocity=20.0, acceleration=300.0, jerk=2e4, voltage=10.0, torque=1.0)
+    move = 1.5
+    times = phase_times(shape, move, limits, MOTOR)
+    names = [name for name, _ in limits.items()]
+    for index, t3 in enumerate(times):
+        name, bound = names[index % len(names)], getattr(limits, names[index % len(names)])
+        profile = shape.profile(0.0, move, t3)
+        phase = 0 if index < len(names) else 1
+        # the nanosecond grid of t1, t2 moves a peak by ~1e-9; compare at that precision
+        peak = _phase_peak(profile, phase, name)
+        assert peak == pytest.approx(bound, rel=1e-7), (name, phase)
+
+
+def _phase_peak(profile, phase, name):
+    start, end = ((0.0, profile.t1), (profile.t2, profile.t3))[phase]
+    t = np.linspace(start, end, 20001)
+    motion = profile.sample(t)
+    values = {'velocity': motion.velocity, 'acceleration': motion.acceleration,
+              'jerk': motion.jerk,
+              'voltage': MOTOR.voltage(motion.velocity, motion.acceleration),
+              'torque': MOTOR.torque(motion.velocity, motion.acceleration)}[name]
+    return float(np.abs(values).max())
