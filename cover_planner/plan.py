@@ -12,7 +12,7 @@ from enum import Enum
 from typing import Optional
 
 from cover_planner.limits import Limits
-from cover_planner.optimal import best_within_limits, minimum_time, optimal_profile, \
+from cover_planner.optimal import fits, limited_optimum, minimum_time, optimal_profile, \
     shortest_duration
 from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, on_time_grid, paper_profile
 from cover_planner.search import subsection_search
@@ -119,29 +119,33 @@ def plan(request: PlanRequest) -> PlanResult:
     """Plan the move; the result's status says whether the limits could be met."""
     started = time.perf_counter()
     limits = request.effective_limits()
+    fastest = None
     if request.min_time:
         profile, evaluations = _min_time(request, limits), 0
     else:
-        profile, evaluations = _fixed_time(request, limits)
+        profile, evaluations, fastest = _fixed_time(request, limits)
     peaks = None if profile is None else profile.peaks(request.motor)
-    elapsed = time.perf_counter() - started
     if peaks is None or limits.worst(peaks)[1] > 1.0:
-        return _infeasible(request, limits, peaks, elapsed)
+        return _infeasible(request, limits, peaks, started, fastest)
+    elapsed = time.perf_counter() - started
     binding = limits.worst(peaks)[0] if request.min_time else None
     return PlanResult(PlanStatus.OK, request, profile, peaks, binding, evaluations, elapsed,
                       summary(profile, peaks, binding))
 
 
-def _fixed_time(request: PlanRequest, limits: Limits) -> tuple[Optional[Profile], int]:
+def _fixed_time(request: PlanRequest, limits: Limits
+                ) -> tuple[Optional[Profile], int, Optional[Profile]]:
+    """The profile, its profile evaluations, and the minimum-time profile if computed."""
     theta0, theta3, t3 = request.start, request.target, request.duration
     if request.method is Method.PAPER_B:
-        return paper_profile(theta0, theta3, t3, request.b), 1
+        return paper_profile(theta0, theta3, t3, request.b), 1, None
     if request.method is Method.SEARCH:
         result = subsection_search(theta0, theta3, t3)
-        return result.profile, result.evaluations
+        return result.profile, result.evaluations, None
     if not limits:
-        return optimal_profile(theta0, theta3, t3), 1
-    return best_within_limits(theta0, theta3, t3, limits, request.motor), 0
+        return optimal_profile(theta0, theta3, t3), 1, None
+    profile, fastest = limited_optimum(theta0, theta3, t3, limits, request.motor)
+    return profile, 0, fastest
 
 
 def _min_time(request: PlanRequest, limits: Limits) -> Profile:
@@ -153,12 +157,16 @@ def _min_time(request: PlanRequest, limits: Limits) -> Profile:
 
 
 def _infeasible(request: PlanRequest, limits: Limits, peaks: Optional[Peaks],
-                elapsed: float) -> PlanResult:
-    """Name the limit that stops the move and the shortest duration that would meet all."""
-    fastest = _min_time(PlanRequest(request.start, request.target, request.duration,
-                                    Method.PAPER_B if request.method is Method.PAPER_B
-                                    else Method.OPTIMAL, request.b, limits, True,
-                                    request.motor), limits)
+                started: float, fastest: Optional[Profile]) -> PlanResult:
+    """Name the limit that stops the move and the shortest duration that would meet all
+    (the minimum-time profile, unless the fixed-time search computed it already)."""
+    # the fixed-time search's minimum time ignores an acceleration limit: reuse it if it fits
+    if fastest is None or not fits(fastest, limits, request.motor):
+        fastest = _min_time(PlanRequest(request.start, request.target, request.duration,
+                                        Method.PAPER_B if request.method is Method.PAPER_B
+                                        else Method.OPTIMAL, request.b, limits, True,
+                                        request.motor), limits)
+    elapsed = time.perf_counter() - started
     name = limits.worst(peaks if peaks is not None else fastest.peaks(request.motor))[0]
     message = (f'infeasible: the {name} limit ({getattr(limits, name):g} {UNITS[name]}) cannot '
                f'be met in {request.duration:g} s; the shortest feasible duration is '
