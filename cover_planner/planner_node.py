@@ -16,8 +16,8 @@ from cover_planner import messages
 from cover_planner.limits import Limits
 from cover_planner.node_main import run
 from cover_planner.node_params import Param, Settings
-from cover_planner.plan import Method, PlanRequest, plan
-from cover_planner.trajectory import profile_points
+from cover_planner.plan import Method, PlanRequest
+from cover_planner.plan_cache import PlanCache, rest_moves
 
 PENDING_GRACE = 1.0  # s past a published motion's end without word from the controller
 LIMIT_NAMES = ('velocity', 'acceleration', 'jerk', 'voltage', 'torque')
@@ -53,7 +53,8 @@ class Planner(Node):
         self._velocity = 0.0
         self._motion_state = 'idle'
         self._pending_until = None  # published, not yet confirmed by the controller
-        self.settings = Settings(self, PARAMS, self._check)
+        self._plans = PlanCache()
+        self.settings = Settings(self, PARAMS, self._apply)
         self._publisher = self.create_publisher(JointTrajectory, messages.TRAJECTORY_TOPIC,
                                                 messages.LATCHED)
         self.create_subscription(JointState, messages.JOINT_STATES_TOPIC, self._on_joint_state,
@@ -64,6 +65,13 @@ class Planner(Node):
                             lambda request, response: self._serve('open', response))
         self.create_service(Trigger, messages.CLOSE_SERVICE,
                             lambda request, response: self._serve('close', response))
+
+    def _apply(self, values: dict[str, Any]) -> None:
+        """Check new settings, then plan the open and close moves for them ahead."""
+        self._check(values)
+        self._plans.prepare(rest_moves(values['open_position'], values['closed_position'],
+                                       lambda start, target: _request(values, start, target)),
+                            values['sample_period'])
 
     @staticmethod
     def _check(values: dict[str, Any]) -> None:
@@ -115,18 +123,22 @@ class Planner(Node):
         if abs(target - self._position) <= values['goal_tolerance']:
             return False, (f'already at {target_name} {target:.6g} rad (measured '
                            f'{self._position:.6g} rad)')
-        request = PlanRequest(start=self._position, target=target, duration=values['duration'],
-                              method=Method(values['method']), b=values['b'],
-                              limits=_limits(values), min_time=values['min_time'])
-        result = plan(request)
+        planned = self._plans.plan(_request(values, self._position, target),
+                                   values['sample_period'])
+        result = planned.result
         if not result.ok:
             return False, result.message
-        points = profile_points(result.profile, values['sample_period'])
-        self._publisher.publish(messages.to_message(points, values['joint_name']))
+        self._publisher.publish(messages.to_message(planned.points, values['joint_name']))
         # busy until the controller reports on it, or the motion would have ended
         self._pending_until = self.get_clock().now() + Duration(
             seconds=result.profile.t3 + PENDING_GRACE)
         return True, result.message
+
+
+def _request(values: dict[str, Any], start: float, target: float) -> PlanRequest:
+    return PlanRequest(start=start, target=target, duration=values['duration'],
+                       method=Method(values['method']), b=values['b'],
+                       limits=_limits(values), min_time=values['min_time'])
 
 
 def _limits(values: dict[str, Any]) -> Limits:

@@ -1,0 +1,69 @@
+"""Plans made ahead for the rest positions: served when the cover is there, never stale."""
+import math
+
+import pytest
+
+from cover_planner.limits import Limits
+from cover_planner.plan import PlanRequest, plan
+from cover_planner.plan_cache import REST_TOLERANCE, PlanCache, rest_moves
+
+OPEN = math.radians(120.0)
+
+
+class Counting:
+    """plan(), counting its calls."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def __call__(self, request):
+        self.calls += 1
+        return plan(request)
+
+
+def prepared(limits=Limits(), min_time=False):
+    planner = Counting()
+    cache = PlanCache(planner=planner)
+    cache.prepare(rest_moves(OPEN, 0.0, lambda s, t: PlanRequest(s, t, limits=limits,
+                                                                 min_time=min_time)))
+    return cache, planner
+
+
+def test_moves_from_rest_are_served_without_planning():
+    cache, planner = prepared(min_time=True)
+    assert planner.calls == 2
+    opened = cache.plan(PlanRequest(REST_TOLERANCE / 2, OPEN, min_time=True))
+    closed = cache.plan(PlanRequest(OPEN - REST_TOLERANCE / 2, 0.0, min_time=True))
+    assert planner.calls == 2 and cache.hits == 2
+    assert opened.result.profile == plan(PlanRequest(0.0, OPEN, min_time=True)).profile
+    assert closed.result.profile.theta3 == 0.0
+    assert opened.points.positions[-1] == OPEN and opened.points.velocities[-1] == 0.0
+
+
+def test_a_cover_elsewhere_is_planned_from_where_it_is():
+    cache, planner = prepared()
+    start = 2 * REST_TOLERANCE
+    planned = cache.plan(PlanRequest(start, OPEN))
+    assert planner.calls == 3 and cache.misses == 1
+    assert planned.result.profile.theta0 == start
+    assert planned.points.positions[0] == start
+
+
+def test_changed_parameters_never_get_a_stale_plan():
+    cache, planner = prepared(limits=Limits(velocity=15.0))
+    planned = cache.plan(PlanRequest(0.0, OPEN, limits=Limits(velocity=14.0)))
+    assert planner.calls == 3
+    assert planned.result.peaks.velocity <= 14.0
+    cache.prepare([PlanRequest(0.0, OPEN, duration=0.3)])
+    assert cache.plan(PlanRequest(0.0, OPEN, duration=0.3)).result.profile.t3 == \
+        pytest.approx(0.3, abs=1e-12)
+    assert cache.plan(PlanRequest(0.0, OPEN, limits=Limits(velocity=15.0))).result.ok
+    assert planner.calls == 5  # the earlier velocity-15 plan was forgotten: planned again
+
+
+def test_an_infeasible_move_is_refused_from_the_plan_made_ahead():
+    cache, planner = prepared(limits=Limits(torque=1.0))
+    planned = cache.plan(PlanRequest(0.0, OPEN, limits=Limits(torque=1.0)))
+    assert planner.calls == 2
+    assert not planned.result.ok and planned.points is None
+    assert 'torque' in planned.result.message
