@@ -59,14 +59,16 @@ def cycle(loop_like, names=('open', 'close')):
 class Processes:
     """The three executables as `ros2 run` starts them, plus a client in this process."""
 
-    def __init__(self):
-        env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN + 1))
+    def __init__(self, domain: int = DOMAIN + 1, planner_args: tuple = ()):
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
         binary = Path(sys.executable).parent
-        self.processes = [subprocess.Popen([str(binary / n)], env=env, stdout=subprocess.DEVNULL,
+        self.processes = [subprocess.Popen([str(binary / n), *(planner_args if n == 'planner'
+                                                               else ())],
+                                           env=env, stdout=subprocess.DEVNULL,
                                            stderr=subprocess.DEVNULL)
                           for n in ('sim', 'controller', 'planner')]
         self.context = Context()
-        rclpy.init(context=self.context, domain_id=DOMAIN + 1)
+        rclpy.init(context=self.context, domain_id=domain)
         self.client = Client(context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.client)

@@ -29,7 +29,7 @@ from typing import NamedTuple, Optional
 
 from cover_planner.limits import Limits
 from cover_planner.motor import MotorParameters
-from cover_planner.phase import motion_coefficients, peak_of, unit_roots
+from cover_planner.phase import motion_coefficients, unit_roots
 from cover_planner.profile import TIME_RESOLUTION, Profile, on_time_grid
 
 RATIO_RANGE = (0.4, 1.0)
@@ -68,79 +68,132 @@ class Shape(NamedTuple):
         return Profile(theta0, theta3, t1, theta0 + self.accel_ratio * velocity * t1, t2,
                        velocity, t3)
 
-    def scaled(self) -> tuple:
-        """Per phase: (velocity, acceleration, jerk) s-coefficients of a unit move in
-        unit time and the phase's sign (+1 accelerating, -1 decelerating)."""
-        v = self.velocity
-        return tuple((motion_coefficients(ratio * v * width, v * width, width), sign)
-                     for width, ratio, sign in ((self.accel_width, self.accel_ratio, 1.0),
-                                                (self.decel_width, self.decel_ratio, -1.0)))
+    def phases(self) -> tuple:
+        """Per phase (width, ratio, sign +1 accelerating / -1 decelerating)."""
+        return ((self.accel_width, self.accel_ratio, 1.0),
+                (self.decel_width, self.decel_ratio, -1.0))
 
 
-def _peak(e1: float, e2: float, e3: float, e4: float) -> tuple[float, float]:
-    """Largest |p(s)| of p = e1 s + ... + e4 s^4 on [0, 1] and the argmax s."""
-    best, where = abs(e1 + e2 + e3 + e4), 1.0
+def unit_motion(ratio: float):
+    """(velocity, acceleration, jerk) s-coefficients of a phase of unit width ending at
+    unit velocity with this ratio, and their derivatives in the ratio."""
+    return motion_coefficients(ratio, 1.0, 1.0), _RATIO_DERIVATIVES
+
+
+_RATIO_DERIVATIVES = motion_coefficients(1.0, 0.0, 1.0)
+
+
+def _peak(e1: float, e2: float, e3: float, e4: float) -> tuple[float, float, float]:
+    """Largest |p(s)| of p = e1 s + ... + e4 s^4 on [0, 1], the argmax s, sign of p there."""
+    value = e1 + e2 + e3 + e4
+    best, where, sign = abs(value), 1.0, math.copysign(1.0, value)
     for s in unit_roots(e1, 2.0 * e2, 3.0 * e3, 4.0 * e4):
-        value = abs(s * (e1 + s * (e2 + s * (e3 + s * e4))))
-        if value > best:
-            best, where = value, s
-    return best, where
+        value = s * (e1 + s * (e2 + s * (e3 + s * e4)))
+        if abs(value) > best:
+            best, where, sign = abs(value), s, math.copysign(1.0, value)
+    return best, where, sign
 
 
-def _motor_time(phase, kv: float, ka: float, bound: float, guess: Optional[float]) -> float:
-    """Least t3 with |kv velocity + sign ka acceleration| <= bound in one phase.
+def _jerk_peak(j0: float, j1: float, j2: float) -> tuple[float, float, float]:
+    """The same for the quadratic j0 + j1 s + j2 s^2 (ends and vertex)."""
+    candidates = [0.0, 1.0]
+    if j2 != 0.0 and 0.0 < -j1 / (2.0 * j2) < 1.0:
+        candidates.append(-j1 / (2.0 * j2))
+    value, s = max((abs(j0 + s * (j1 + s * j2)), s) for s in candidates)
+    return value, s, math.copysign(1.0, j0 + s * (j1 + s * j2))
 
-    In y = 1 / t3 the quantity is y p(s) + y^2 q(s). Newton's method in y, with
-    the slope taken at the argmax s, from 1 / guess if given (a nearby shape's
-    answer: one or two steps then), else from the smaller of the two values of
-    y at which p or q alone would reach the bound.
+
+def _at(coeffs, s: float) -> float:
+    value = 0.0
+    for c in reversed(coeffs):
+        value = value * s + c
+    return value
+
+
+def _motor_time(g1, g2, dg1, dg2, a: float, b: float, bound: float,
+                guess: Optional[float]) -> tuple[float, float, float, float]:
+    """Least t with |y a g1(s) + y^2 b g2(s)| <= bound for all s, y = 1 / t, and the
+    derivatives of t in a, b and the phase's ratio.
+
+    Newton's method in y with the slope at the argmax s, from 1 / guess if given
+    (a nearby shape's answer: one or two steps then), else from the smaller of the
+    values at which either term alone reaches the bound; the derivatives follow by
+    implicit differentiation at the root (the argmax moves to second order only).
     """
-    (velocity, acceleration, _), sign = phase
-    p = [kv * c for c in velocity[1:]]
-    q = [sign * ka * c for c in acceleration[1:]] + [0.0]
+    p = [a * c for c in g1[1:]]
+    q = [b * c for c in g2[1:]] + [0.0]
     if guess is not None:
         y = 1.0 / guess
     else:
         y = min(bound / max(_peak(*p)[0], 1e-300),
                 math.sqrt(bound / max(_peak(*q)[0], 1e-300)))
     for _ in range(60):
-        coeffs = [a * y + b * y * y for a, b in zip(p, q)]
-        value, s = _peak(*coeffs)
-        powers = (s, s * s, s ** 3, s ** 4)
-        signed = math.copysign(1.0, sum(c * w for c, w in zip(coeffs, powers)))
-        slope = signed * sum((a + 2.0 * b * y) * w for a, b, w in zip(p, q, powers))
+        value, s, sign = _peak(*(u * y + v * y * y for u, v in zip(p, q)))
+        gp, gq = _at(g1, s), _at(g2, s)
+        slope = sign * (a * gp + 2.0 * b * y * gq)
         if slope <= 0.0:
             y *= 0.5 if value > bound else 2.0
             continue
-        step = (bound - value) / slope
-        y = max(y + step, 0.5 * y)
-        if abs(step) <= 1e-14 * y:
+        if abs(bound - value) <= 1e-13 * bound:
             break
-    return 1.0 / y
+        y = max(y + (bound - value) / slope, 0.5 * y)
+    t = 1.0 / y
+    # dt = -t^2 dy and dy = -dG / slope, with G = sign (y a g1 + y^2 b g2) at s
+    scale = t * t / slope
+    return (t, scale * sign * y * gp, scale * sign * y * y * gq,
+            scale * sign * (y * a * _at(dg1, s) + y * y * b * _at(dg2, s)))
 
 
 def phase_times(shape: Shape, distance: float, limits: Limits, motor: MotorParameters,
-                guesses: Optional[list] = None) -> list:
+                guesses: Optional[list] = None, gradients: Optional[list] = None) -> list:
     """Least t3 at which each phase, moving |distance| in the shape, meets each limit:
     [accel phase's per limit..., decel phase's per limit...], Limits.items() order.
 
     guesses: the same list for a nearby shape, to start the root finding from.
+    gradients: if given, filled with each time's derivatives in the four shape
+    parameters. A phase's velocity is rho g1(s), its acceleration rho / width g2(s)
+    and its jerk rho / width^2 g3(s) (units of d / t3^k), with rho = shape.velocity.
     """
+    rho = shape.velocity
     times = []
-    for phase in shape.scaled():
+    for index, (width, ratio, sign) in enumerate(shape.phases()):
+        (g1, g2, g3), (dg1, dg2, dg3) = unit_motion(ratio)
         for name, bound in limits.items():
             guess = guesses[len(times)] if guesses else None
-            if name == 'voltage':
-                times.append(_motor_time(phase, distance / motor.gain,
-                                         distance * motor.time_constant / motor.gain, bound,
-                                         guess))
-            elif name == 'torque':
-                times.append(_motor_time(phase, distance * motor.damping,
-                                         distance * motor.inertia, bound, guess))
+            if name in MOTOR_LIMITS:
+                kv, ka = MOTOR_LIMITS[name](motor)
+                a, b = distance * kv * rho, sign * distance * ka * rho / width
+                t, d_a, d_b, d_ratio = _motor_time(g1, g2, dg1, dg2, a, b, bound, guess)
+                d_rho, d_width = (d_a * a + d_b * b) / rho, -d_b * b / width
             else:
                 order = ORDERS[name]
-                times.append((distance * peak_of(phase[0][order]) / bound) ** (1.0 / (order + 1)))
+                if order == 2:
+                    peak, s, peak_sign = _jerk_peak(*g3)
+                    change = peak_sign * _at(dg3, s)
+                else:
+                    peak, s, peak_sign = _peak(*((g1, g2)[order][1:] + (0.0,) * order))
+                    change = peak_sign * _at((dg1, dg2)[order], s)
+                power = 1.0 / (order + 1)
+                t = (distance * rho * peak / (bound * width ** order)) ** power
+                d_rho, d_width = t * power / rho, -t * power * order / width
+                d_ratio = t * power * change / peak
+            times.append(t)
+            if gradients is not None:
+                gradients.append(_shape_gradient(shape, index, rho, d_rho, d_width, d_ratio))
     return times
+
+
+def _shape_gradient(shape: Shape, index: int, rho: float, d_rho: float, d_width: float,
+                    d_ratio: float) -> list:
+    """d t / d (accel_width, decel_width, accel_ratio, decel_ratio) by the chain rule
+    through rho = 1 / (1 - sum width (1 - ratio))."""
+    widths, ratios = (shape.accel_width, shape.decel_width), (shape.accel_ratio,
+                                                              shape.decel_ratio)
+    gradient = [d_rho * rho * rho * (1.0 - r) for r in ratios] + \
+        [-d_rho * rho * rho * w for w in widths]
+    gradient[index] += d_width
+    gradient[2 + index] += d_ratio
+    return gradient
 
 
 def shortest_time(shape: Shape, distance: float, limits: Limits,
@@ -151,6 +204,9 @@ def shortest_time(shape: Shape, distance: float, limits: Limits,
 
 #: derivative order of each kinematic limit
 ORDERS = {'velocity': 0, 'acceleration': 1, 'jerk': 2}
+#: the motor limits as (velocity coefficient, acceleration coefficient): eq. 24 and 21
+MOTOR_LIMITS = {'voltage': lambda m: (1.0 / m.gain, m.time_constant / m.gain),
+                'torque': lambda m: (m.damping, m.inertia)}
 
 
 def shape_of(profile: Profile) -> Shape:

@@ -33,7 +33,6 @@ from scipy import optimize
 
 from cover_planner.family import RATIO_RANGE, Shape, phase_times, shape_of, shortest_time
 from cover_planner.limits import Limits
-from cover_planner.phase import peak_of
 from cover_planner.profile import TIME_RESOLUTION, Profile, on_time_grid
 from cover_planner.motor import MotorParameters
 
@@ -100,11 +99,19 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
 
     last: list = []
 
-    def constraints(x: np.ndarray) -> np.ndarray:
+    def constraints(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         shape = Shape(*(float(v) for v in x[:4]))
-        last[:] = phase_times(shape, distance, others, motor, last)
-        return np.array([x[4] - a / OPTIMAL_PEAK_FACTOR for a in _unit_accelerations(shape)]
-                        + [1.0 - t / t3 for t in last] + [1.0 - x[0] - x[1]])
+        gradients: list = []
+        accelerations = [t * t for t in phase_times(shape, 1.0, UNIT_ACCELERATION, motor,
+                                                    gradients=gradients)]
+        rows = [[-2.0 * math.sqrt(a) * g / OPTIMAL_PEAK_FACTOR for g in gradient] + [1.0]
+                for a, gradient in zip(accelerations, gradients)]
+        gradients = []
+        last[:] = phase_times(shape, distance, others, motor, last, gradients)
+        rows += [[-g / t3 for g in gradient] + [0.0] for gradient in gradients]
+        values = [x[4] - a / OPTIMAL_PEAK_FACTOR for a in accelerations] + \
+            [1.0 - t / t3 for t in last]
+        return _with_width_sum(x, values, rows)
 
     def level(shape: Shape) -> float:
         # within the solver's tolerance: _fitted below settles the last digits
@@ -120,7 +127,13 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
 
 def _unit_accelerations(shape: Shape) -> list:
     """Peak |acceleration| of each phase for a unit move in unit time."""
-    return [peak_of(coeffs[1]) for coeffs, _ in shape.scaled()]
+    return [t * t for t in phase_times(shape, 1.0, UNIT_ACCELERATION, MotorParameters())]
+
+
+def _with_width_sum(x: np.ndarray, values: list, rows: list) -> tuple[np.ndarray, np.ndarray]:
+    """Append the constraint accel_width + decel_width <= 1 to values and Jacobian rows."""
+    return (np.array(values + [1.0 - x[0] - x[1]]),
+            np.array(rows + [[-1.0, -1.0, 0.0, 0.0, 0.0]]))
 
 
 def _fitted(shape: Shape, anchor: Shape, make: Callable[[Shape], Profile], limits: Limits,
@@ -134,14 +147,25 @@ def _fitted(shape: Shape, anchor: Shape, make: Callable[[Shape], Profile], limit
     return make(blend(feasible_edge(excess, 1.0, 0.0)))
 
 
-def _slsqp(constraints: Callable[[np.ndarray], np.ndarray], start: Shape,
-           level: float) -> Shape:
-    """Least level x[4] over shapes x[:4] with constraints(x) >= 0 (SLSQP), from start."""
+def _slsqp(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+           start: Shape, level: float) -> Shape:
+    """Least level x[4] over shapes x[:4] with constraints(x)[0] >= 0 (SLSQP), from start;
+    constraints(x)[1] is their Jacobian."""
     low, high = RATIO_RANGE
     bounds = [(1e-3, 1.0), (1e-3, 1.0), (low, high), (low, high), (0.0, None)]
+    memo: dict = {}
+
+    def evaluate(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = x.tobytes()
+        if key not in memo:
+            memo.clear()
+            memo[key] = constraints(x)
+        return memo[key]
+
     result = optimize.minimize(lambda x: x[4], np.array([*start, level]),
                                jac=lambda x: _LEVEL_GRADIENT, method='SLSQP', bounds=bounds,
-                               constraints=[{'type': 'ineq', 'fun': constraints}],
+                               constraints=[{'type': 'ineq', 'fun': lambda x: evaluate(x)[0],
+                                             'jac': lambda x: evaluate(x)[1]}],
                                options={'ftol': 1e-13, 'maxiter': 60})
     x = np.clip(result.x[:4], [b[0] for b in bounds[:4]], [b[1] for b in bounds[:4]])
     return Shape(*(float(v) for v in x))
@@ -214,9 +238,12 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
 
     last: list = []
 
-    def constraints(x: np.ndarray) -> np.ndarray:
-        last[:] = phase_times(Shape(*(float(v) for v in x[:4])), distance, limits, motor, last)
-        return np.array([x[4] - t / scale for t in last] + [1.0 - x[0] - x[1]])
+    def constraints(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        gradients: list = []
+        last[:] = phase_times(Shape(*(float(v) for v in x[:4])), distance, limits, motor,
+                              last, gradients)
+        rows = [[-g / scale for g in gradient] + [1.0] for gradient in gradients]
+        return _with_width_sum(x, [x[4] - t / scale for t in last], rows)
 
     starts = (OPTIMAL_SHAPE, ASYMMETRIC_SHAPE)
     best = min([*starts, *(_slsqp(constraints, s, duration(s) / scale) for s in starts)],
@@ -227,5 +254,7 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
 
 #: the closed-form optimum as a shape, and one with a cruise phase: the search's starts
 OPTIMAL_SHAPE = Shape(0.5, 0.5, 1.0 / OPTIMAL_VELOCITY_RATIO, 1.0 / OPTIMAL_VELOCITY_RATIO)
+#: peak |acceleration| of a unit move in unit time is the square of its time at this limit
+UNIT_ACCELERATION = Limits(acceleration=1.0)
 #: a shorter deceleration phase that overshoots a11 a little: where voltage binds
 ASYMMETRIC_SHAPE = Shape(0.35, 0.45, 0.6, 0.7)
