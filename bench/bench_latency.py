@@ -1,6 +1,8 @@
 """Request latency: service call to the trajectory received by a client (cover/open, close).
 
-The full closed loop in realtime (sim and controller at 1 kHz, as bench_loop.py), in one
+"planner only": the planner node (in this process, or its executable as a process) and a
+client that plays the drive: it publishes joint_states at 100 Hz at the last trajectory's
+end and reports each trajectory as succeeded. The other rows: the full closed loop in realtime (sim and controller at 1 kHz, as bench_loop.py), in one
 process and as three processes, with the planner's defaults (closed-form optimum, 0.2 s)
 and in min-time mode (Table I limits). "planned on request" turns plan-ahead off (in
 one process only: the planner's PlanCache then plans every request when it comes).
@@ -10,6 +12,8 @@ Run: .venv/bin/python bench/bench_latency.py [--cycles N] [--domain ID]
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -20,7 +24,18 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_loop import Processes  # noqa: E402
-from cover_sim.closed_loop import ClosedLoop  # noqa: E402
+import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+
+from cover_planner import messages  # noqa: E402
+from cover_planner.planner_node import Planner  # noqa: E402
+from cover_sim.closed_loop import ClosedLoop, overrides  # noqa: E402
 from cover_planner.plan_cache import PlanCache  # noqa: E402
 
 MIN_TIME = {'min_time': True}
@@ -49,6 +64,82 @@ def trips(system, cycles: int) -> np.ndarray:
     return np.array(samples)
 
 
+class Drive(Node):
+    """Stands in for sim and controller: the cover at rest where the last move ended."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('bench_drive', **kwargs)
+        self.position = 0.0
+        self.received = 0
+        self._states = self.create_publisher(JointState, messages.JOINT_STATES_TOPIC, 10)
+        self._status = self.create_publisher(DiagnosticStatus, messages.STATUS_TOPIC,
+                                             messages.LATCHED)
+        self.create_subscription(JointTrajectory, messages.TRAJECTORY_TOPIC, self._on_trajectory,
+                                 messages.LATCHED)
+        self.triggers = {name: self.create_client(Trigger, service) for name, service in
+                         (('open', messages.OPEN_SERVICE), ('close', messages.CLOSE_SERVICE))}
+        self.create_timer(0.01, self._publish_state)
+
+    def _publish_state(self) -> None:
+        self._states.publish(JointState(name=['cover_joint'], position=[float(self.position)],
+                                        velocity=[0.0], effort=[0.0]))
+
+    def _on_trajectory(self, message: JointTrajectory) -> None:
+        self.received += 1
+        self.position = float(message.points[-1].positions[0])
+        self._status.publish(DiagnosticStatus(name='bench', values=[
+            KeyValue(key='state', value='succeeded')]))
+
+
+def planner_only(domain: int, cycles: int, planner: dict, separate: bool) -> np.ndarray:
+    """Round trips with the planner alone, in this process or as its own process."""
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    executor = SingleThreadedExecutor(context=context)
+    drive = Drive(context=context)
+    executor.add_node(drive)
+    process, node = None, None
+    if separate:
+        args = [a for k, v in planner.items() for a in ('-p', f'{k}:={str(v).lower()}')]
+        process = subprocess.Popen([str(Path(sys.executable).parent / 'planner'),
+                                    *(['--ros-args', *args] if args else [])],
+                                   env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    else:
+        node = Planner(context=context, parameter_overrides=overrides(planner))
+        executor.add_node(node)
+    samples = []
+    try:
+        drive.triggers['open'].wait_for_service(timeout_sec=30.0)
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)  # the planner hears joint_states
+        for _ in range(cycles):
+            for name in ('open', 'close'):
+                received = drive.received
+                started = time.perf_counter()
+                future = drive.triggers[name].call_async(Trigger.Request())
+                while drive.received == received and not future.done():
+                    executor.spin_once(timeout_sec=1.0)
+                elapsed = time.perf_counter() - started
+                while not future.done():
+                    executor.spin_once(timeout_sec=1.0)
+                if future.result().success:
+                    samples.append(elapsed)
+                for _ in range(5):
+                    executor.spin_once(timeout_sec=0.01)
+    finally:
+        executor.shutdown()
+        for n in (drive, node):
+            if n is not None:
+                n.destroy_node()
+        rclpy.try_shutdown(context=context)
+        if process is not None:
+            process.terminate()
+            process.wait(timeout=20)
+    return np.array(samples)
+
+
 def one_process(domain: int, cycles: int, planner: dict) -> np.ndarray:
     loop = ClosedLoop(time_mode='realtime', domain_id=domain, planner=planner)
     try:
@@ -69,7 +160,28 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument('--cycles', type=int, default=30, help='open+close pairs per row')
     parser.add_argument('--domain', type=int, default=120, help='first of two ROS domain ids')
+    parser.add_argument('--planner-only', action='store_true', help='skip the closed-loop rows')
     args = parser.parse_args()
+    rows = {}
+    for label, planner in (('optimal', {}), ('min-time', MIN_TIME)):
+        rows[f'planner only, one process, {label}'] = planner_only(
+            args.domain, 5 * args.cycles, planner, separate=False)
+        rows[f'planner only, two processes, {label}'] = planner_only(
+            args.domain + 1, 5 * args.cycles, planner, separate=True)
+    with mock.patch.object(PlanCache, 'prepare', lambda self, *a, **k: None):
+        rows['planner only, one process, min-time, planned on request'] = planner_only(
+            args.domain, 5 * args.cycles, MIN_TIME, separate=False)
+    if not args.planner_only:
+        rows.update(closed_loop(args))
+    print(f'{"setup (realtime)":<56} {"median":>8} {"p99":>8} {"max":>8}  n'
+          ' (accepted requests)')
+    for name, values in rows.items():
+        ms = values * 1e3
+        print(f'{name:<56} {np.median(ms):6.2f}ms {np.percentile(ms, 99):6.2f}ms '
+              f'{ms.max():6.2f}ms  {len(ms)}')
+
+
+def closed_loop(args) -> dict:
     rows = {}
     rows['one process, optimal'] = one_process(args.domain, args.cycles, {})
     rows['one process, min-time'] = one_process(args.domain, args.cycles, MIN_TIME)
@@ -79,12 +191,7 @@ def main() -> None:
     rows['three processes, optimal'] = processes(args.domain + 1, args.cycles, ())
     rows['three processes, min-time'] = processes(
         args.domain + 1, args.cycles, ('--ros-args', '-p', 'min_time:=true'))
-    print(f'{"setup (realtime, full closed loop)":<44} {"median":>8} {"p99":>8} {"max":>8}  n'
-          ' (accepted requests)')
-    for name, values in rows.items():
-        ms = values * 1e3
-        print(f'{name:<44} {np.median(ms):6.2f}ms {np.percentile(ms, 99):6.2f}ms '
-              f'{ms.max():6.2f}ms  {len(ms)}')
+    return {f'closed loop, {name}': values for name, values in rows.items()}
 
 
 if __name__ == '__main__':

@@ -15,13 +15,18 @@ g = 2.88. For r <= 2 the peak falls as t1 grows, so no cruise phase
 rest-to-rest quintic (10/sqrt(3) = 5.77). Tests check numerically that no
 asymmetric profile of the four-parameter family does better.
 
-With limits (velocity, jerk, voltage, torque) the search stays in the
-symmetric family (eta, rho), with 5/3 <= r <= 5/2 so that no phase reverses
-its acceleration (see rho_bounds): a coarse grid and a Nelder-Mead polish on
-sampled peaks locate the shape, then exact analytic peaks settle the
-result, so every returned profile meets its limits exactly. Sampling costs
-optimality, not safety: min-time durations come out within about 1e-6
-(relative) of the symmetric family's true minimum, never below it.
+With limits the search covers the paper's whole four-parameter family
+(t1, theta1, t2, theta2 free, asymmetric allowed; family.py), as shapes that
+scale with the move and the duration. Each phase's shortest time under each
+limit is exact (closed form for velocity, acceleration and jerk; a Newton root
+on exact peaks for voltage and torque) and has an analytic gradient, so SLSQP
+finds the shape in a few dozen evaluations: min-time minimises the largest of
+those times; fixed time minimises the acceleration with every time within
+t3. Exact analytic peaks settle the result, so every returned profile meets
+its limits exactly, and min-time durations are rounded up to whole
+nanoseconds. With a voltage limit the fastest profiles are asymmetric (the
+deceleration needs less voltage); with Table I's torque too, a little (damping
+helps the deceleration).
 """
 from __future__ import annotations
 
