@@ -26,9 +26,13 @@ class Limits:
     torque: Optional[float] = None
 
     def __post_init__(self) -> None:
-        for name, value in self.items():
+        items = tuple((name, getattr(self, name)) for name in _NAMES
+                      if getattr(self, name) is not None)
+        for name, value in items:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise ValueError(f'limit {name} must be a finite number > 0, got {value!r}')
+        # planning asks for these on every plan: computed once
+        object.__setattr__(self, '_items', items)
 
     @classmethod
     def table_one(cls) -> 'Limits':
@@ -37,27 +41,27 @@ class Limits:
 
     def items(self) -> list[tuple[str, float]]:
         """(name, bound) of the limits that are set, in Peaks order."""
-        return [(name, getattr(self, name)) for name in _NAMES
-                if getattr(self, name) is not None]
+        return list(self._items)
 
     def without(self, name: str) -> 'Limits':
         """The same limits with one of them removed."""
         return Limits(**{k: v for k, v in self.items() if k != name})
 
     def __bool__(self) -> bool:
-        return bool(self.items())
+        return bool(self._items)
 
     def ratios(self, peaks: Peaks) -> dict[str, float]:
         """peak / bound of every limit that is set (> 1 means violated)."""
-        return {name: getattr(peaks, name) / bound for name, bound in self.items()}
+        return {name: getattr(peaks, name) / bound for name, bound in self._items}
 
     def worst(self, peaks: Peaks) -> tuple[Optional[str], float]:
         """The limit with the largest peak / bound and that ratio (None, 0 if unlimited)."""
-        ratios = self.ratios(peaks)
-        if not ratios:
+        if not self._items:
             return None, 0.0
+        ratios = self.ratios(peaks)
         name = max(ratios, key=ratios.__getitem__)
         return name, ratios[name]
 
 
-_NAMES = tuple(f.name for f in fields(Limits))
+_NAMES = ('velocity', 'acceleration', 'jerk', 'voltage', 'torque')
+assert _NAMES == tuple(f.name for f in fields(Limits))

@@ -171,7 +171,7 @@ def _slsqp(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
                                jac=lambda x: _LEVEL_GRADIENT, method='SLSQP', bounds=bounds,
                                constraints=[{'type': 'ineq', 'fun': lambda x: evaluate(x)[0],
                                              'jac': lambda x: evaluate(x)[1]}],
-                               options={'ftol': 1e-13, 'maxiter': 60})
+                               options={'ftol': 1e-10, 'maxiter': 60})
     x = np.clip(result.x[:4], [b[0] for b in bounds[:4]], [b[1] for b in bounds[:4]])
     return Shape(*(float(v) for v in x))
 

@@ -17,6 +17,8 @@ from typing import NamedTuple
 
 #: trailing coefficients below this fraction of the largest count as zero
 NEGLIGIBLE = 1e-12
+#: a cubic's roots are polished when its leading coefficient is below this fraction
+POLISH_BELOW = 1e-3
 
 
 class PhasePeaks(NamedTuple):
@@ -51,25 +53,27 @@ def unit_roots(c0: float, c1: float = 0.0, c2: float = 0.0, c3: float = 0.0) -> 
     """Real roots in (0, 1) of c0 + c1 s + c2 s^2 + c3 s^3.
 
     Coefficients below NEGLIGIBLE times the largest lower the degree. Closed
-    forms (trigonometric or Cardano for the cubic); a cubic's roots are
-    polished by one Newton step, which repairs the rounding of a nearly
-    vanishing c3.
+    forms (trigonometric or Cardano for the cubic); when c3 is below
+    POLISH_BELOW times the largest, the cubic's roots are polished by one
+    Newton step, which repairs the rounding that dividing by it brings.
     """
-    tiny = NEGLIGIBLE * max(abs(c0), abs(c1), abs(c2), abs(c3))
+    scale = max(abs(c0), abs(c1), abs(c2), abs(c3))
+    tiny = NEGLIGIBLE * scale
     if abs(c3) > tiny:
-        roots = []
-        for r in _cubic(c0 / c3, c1 / c3, c2 / c3):
-            slope = c1 + r * (2.0 * c2 + r * 3.0 * c3)
-            if slope != 0.0:
-                r -= (c0 + r * (c1 + r * (c2 + r * c3))) / slope
-            if 0.0 < r < 1.0:
-                roots.append(r)
-        return roots
+        roots = _cubic(c0 / c3, c1 / c3, c2 / c3)
+        if abs(c3) < POLISH_BELOW * scale:
+            roots = [_newton(c0, c1, c2, c3, r) for r in roots]
+        return [r for r in roots if 0.0 < r < 1.0]
     if abs(c2) > tiny:
         return [r for r in _quadratic(c0, c1, c2) if 0.0 < r < 1.0]
     if abs(c1) > tiny and 0.0 < -c0 / c1 < 1.0:
         return [-c0 / c1]
     return []
+
+
+def _newton(c0: float, c1: float, c2: float, c3: float, r: float) -> float:
+    slope = c1 + r * (2.0 * c2 + r * 3.0 * c3)
+    return r - (c0 + r * (c1 + r * (c2 + r * c3))) / slope if slope != 0.0 else r
 
 
 def _quadratic(c0: float, c1: float, c2: float) -> list:
@@ -83,22 +87,26 @@ def _quadratic(c0: float, c1: float, c2: float) -> list:
     return [q / c2, c0 / q]
 
 
-def _cubic(a0: float, a1: float, a2: float) -> list:
+def _cubic(a0: float, a1: float, a2: float) -> tuple:
     """Real roots of s^3 + a2 s^2 + a1 s + a0."""
     shift = a2 / 3.0
     p = a1 - a2 * shift
-    q = 2.0 * shift**3 - a1 * shift + a0
+    q = 2.0 * shift * shift * shift - a1 * shift + a0
     if p == 0.0:
-        return [-math.copysign(abs(q) ** (1.0 / 3.0), q) - shift]
-    disc = (q / 2.0) ** 2 + (p / 3.0) ** 3
+        return (-math.copysign(abs(q) ** (1.0 / 3.0), q) - shift,)
+    third = p / 3.0
+    disc = 0.25 * q * q + third * third * third
     if disc > 0.0:
-        root = math.sqrt(disc)
-        u = -q / 2.0 + math.copysign(root, -q)
+        u = -0.5 * q + math.copysign(math.sqrt(disc), -q)
         u = math.copysign(abs(u) ** (1.0 / 3.0), u)
-        return [u - p / (3.0 * u) - shift]
-    radius = 2.0 * math.sqrt(-p / 3.0)
+        return (u - third / u - shift,)
+    radius = 2.0 * math.sqrt(-third)
     angle = math.acos(max(-1.0, min(1.0, 3.0 * q / (p * radius)))) / 3.0
-    return [radius * math.cos(angle - 2.0 * math.pi * k / 3.0) - shift for k in range(3)]
+    return (radius * math.cos(angle) - shift, radius * math.cos(angle - _THIRD_TURN) - shift,
+            radius * math.cos(angle - 2.0 * _THIRD_TURN) - shift)
+
+
+_THIRD_TURN = 2.0 * math.pi / 3.0
 
 
 def _derivative(coeffs) -> tuple:

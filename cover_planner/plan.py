@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import Enum
 from typing import Optional
 
@@ -62,9 +62,9 @@ class PlanRequest:
     duration: float = PAPER_DURATION
     method: Method = Method.OPTIMAL
     b: float = PAPER_B
-    limits: Limits = field(default_factory=Limits)
+    limits: Limits = Limits()  # frozen values: one shared default is safe
     min_time: bool = False
-    motor: MotorParameters = field(default_factory=MotorParameters)
+    motor: MotorParameters = MotorParameters()
 
     def __post_init__(self) -> None:
         _finite('start angle', self.start)
