@@ -172,6 +172,8 @@ def _slsqp(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
                                constraints=[{'type': 'ineq', 'fun': lambda x: evaluate(x)[0],
                                              'jac': lambda x: evaluate(x)[1]}],
                                options={'ftol': 1e-10, 'maxiter': 60})
+    if not np.all(np.isfinite(result.x)):
+        return start
     x = np.clip(result.x[:4], [b[0] for b in bounds[:4]], [b[1] for b in bounds[:4]])
     return Shape(*(float(v) for v in x))
 
