@@ -50,13 +50,6 @@ class Shape(NamedTuple):
             self.decel_width * (1.0 - self.decel_ratio)
         return 1.0 / (1.0 - lost) if lost < 1.0 else math.inf
 
-    def valid(self) -> bool:
-        """Widths positive and within t3, ratios within RATIO_RANGE."""
-        low, high = RATIO_RANGE
-        return (0.0 < self.accel_width and 0.0 < self.decel_width
-                and self.accel_width + self.decel_width <= 1.0
-                and low <= self.accel_ratio <= high and low <= self.decel_ratio <= high)
-
     def profile(self, theta0: float, theta3: float, t3: float) -> Profile:
         """The member moving theta0 -> theta3 in t3, with t1 and t2 on the nanosecond
         grid (profile.on_time_grid) and theta1 from the accel ratio."""
