@@ -29,7 +29,7 @@ from typing import NamedTuple, Optional
 
 from cover_planner.limits import Limits
 from cover_planner.motor import MotorParameters
-from cover_planner.phase import motion_coefficients, unit_roots
+from cover_planner.phase import motion_coefficients, polyval, quadratic_peak, quartic_peak
 from cover_planner.profile import TIME_RESOLUTION, Profile, on_time_grid
 
 RATIO_RANGE = (0.4, 1.0)
@@ -76,33 +76,6 @@ def unit_motion(ratio: float):
 _RATIO_DERIVATIVES = motion_coefficients(1.0, 0.0, 1.0)
 
 
-def _peak(e1: float, e2: float, e3: float, e4: float) -> tuple[float, float, float]:
-    """Largest |p(s)| of p = e1 s + ... + e4 s^4 on [0, 1], the argmax s, sign of p there."""
-    value = e1 + e2 + e3 + e4
-    best, where, sign = abs(value), 1.0, math.copysign(1.0, value)
-    for s in unit_roots(e1, 2.0 * e2, 3.0 * e3, 4.0 * e4):
-        value = s * (e1 + s * (e2 + s * (e3 + s * e4)))
-        if abs(value) > best:
-            best, where, sign = abs(value), s, math.copysign(1.0, value)
-    return best, where, sign
-
-
-def _jerk_peak(j0: float, j1: float, j2: float) -> tuple[float, float, float]:
-    """The same for the quadratic j0 + j1 s + j2 s^2 (ends and vertex)."""
-    candidates = [0.0, 1.0]
-    if j2 != 0.0 and 0.0 < -j1 / (2.0 * j2) < 1.0:
-        candidates.append(-j1 / (2.0 * j2))
-    value, s = max((abs(j0 + s * (j1 + s * j2)), s) for s in candidates)
-    return value, s, math.copysign(1.0, j0 + s * (j1 + s * j2))
-
-
-def _at(coeffs, s: float) -> float:
-    value = 0.0
-    for c in reversed(coeffs):
-        value = value * s + c
-    return value
-
-
 def _motor_time(g1, g2, dg1, dg2, a: float, b: float, bound: float,
                 guess: Optional[float]) -> tuple[float, float, float, float]:
     """Least t with |y a g1(s) + y^2 b g2(s)| <= bound for all s, y = 1 / t, and the
@@ -118,11 +91,11 @@ def _motor_time(g1, g2, dg1, dg2, a: float, b: float, bound: float,
     if guess is not None:
         y = 1.0 / guess
     else:
-        y = min(bound / max(_peak(*p)[0], 1e-300),
-                math.sqrt(bound / max(_peak(*q)[0], 1e-300)))
+        y = min(bound / max(quartic_peak(*p)[0], 1e-300),
+                math.sqrt(bound / max(quartic_peak(*q)[0], 1e-300)))
     for _ in range(60):
-        value, s, sign = _peak(*(u * y + v * y * y for u, v in zip(p, q)))
-        gp, gq = _at(g1, s), _at(g2, s)
+        value, s, sign = quartic_peak(*(u * y + v * y * y for u, v in zip(p, q)))
+        gp, gq = polyval(g1, s), polyval(g2, s)
         slope = sign * (a * gp + 2.0 * b * y * gq)
         if slope <= 0.0:
             y *= 0.5 if value > bound else 2.0
@@ -134,7 +107,7 @@ def _motor_time(g1, g2, dg1, dg2, a: float, b: float, bound: float,
     # dt = -t^2 dy and dy = -dG / slope, with G = sign (y a g1 + y^2 b g2) at s
     scale = t * t / slope
     return (t, scale * sign * y * gp, scale * sign * y * y * gq,
-            scale * sign * (y * a * _at(dg1, s) + y * y * b * _at(dg2, s)))
+            scale * sign * (y * a * polyval(dg1, s) + y * y * b * polyval(dg2, s)))
 
 
 def phase_times(shape: Shape, distance: float, limits: Limits, motor: MotorParameters,
@@ -161,11 +134,11 @@ def phase_times(shape: Shape, distance: float, limits: Limits, motor: MotorParam
             else:
                 order = ORDERS[name]
                 if order == 2:
-                    peak, s, peak_sign = _jerk_peak(*g3)
-                    change = peak_sign * _at(dg3, s)
+                    peak, s, peak_sign = quadratic_peak(*g3)
+                    change = peak_sign * polyval(dg3, s)
                 else:
-                    peak, s, peak_sign = _peak(*((g1, g2)[order][1:] + (0.0,) * order))
-                    change = peak_sign * _at((dg1, dg2)[order], s)
+                    peak, s, peak_sign = quartic_peak(*((g1, g2)[order][1:] + (0.0,) * order))
+                    change = peak_sign * polyval((dg1, dg2)[order], s)
                 power = 1.0 / (order + 1)
                 t = (distance * rho * peak / (bound * width ** order)) ** power
                 d_rho, d_width = t * power / rho, -t * power * order / width

@@ -125,12 +125,25 @@ def peak_of(coeffs) -> float:
     return best
 
 
-def _quartic_peak(e1: float, e2: float, e3: float, e4: float) -> float:
-    """Largest |e1 s + e2 s^2 + e3 s^3 + e4 s^4| over 0 <= s <= 1."""
-    best = abs(e1 + e2 + e3 + e4)
+def quartic_peak(e1: float, e2: float, e3: float, e4: float) -> tuple[float, float, float]:
+    """Largest |p(s)| of p = e1 s + e2 s^2 + e3 s^3 + e4 s^4 over 0 <= s <= 1, the
+    argmax s and the sign of p there."""
+    value = e1 + e2 + e3 + e4
+    best, where, sign = abs(value), 1.0, math.copysign(1.0, value)
     for s in unit_roots(e1, 2.0 * e2, 3.0 * e3, 4.0 * e4):
-        best = max(best, abs(s * (e1 + s * (e2 + s * (e3 + s * e4)))))
-    return best
+        value = s * (e1 + s * (e2 + s * (e3 + s * e4)))
+        if abs(value) > best:
+            best, where, sign = abs(value), s, math.copysign(1.0, value)
+    return best, where, sign
+
+
+def quadratic_peak(j0: float, j1: float, j2: float) -> tuple[float, float, float]:
+    """The same for j0 + j1 s + j2 s^2: the ends and the vertex."""
+    candidates = [0.0, 1.0]
+    if j2 != 0.0 and 0.0 < -j1 / (2.0 * j2) < 1.0:
+        candidates.append(-j1 / (2.0 * j2))
+    value, s = max((abs(j0 + s * (j1 + s * j2)), s) for s in candidates)
+    return value, s, math.copysign(1.0, j0 + s * (j1 + s * j2))
 
 
 def phase_peaks(distance: float, w: float, h: float, sign: float, gain: float,
@@ -152,11 +165,9 @@ def phase_peaks(distance: float, w: float, h: float, sign: float, gain: float,
     acceleration = 0.0
     for s in unit_roots(j0, j1, j2):
         acceleration = max(acceleration, abs(s * (a1 + s * (a2 + s * a3))))
-    jerk = max(abs(j0), abs(j0 + j1 + j2))
-    if j2 != 0.0 and 0.0 < -j1 / (2.0 * j2) < 1.0:
-        jerk = max(jerk, abs(j0 - j1 * j1 / (4.0 * j2)))
+    jerk = quadratic_peak(j0, j1, j2)[0]
     kv, ka = 1.0 / gain, sign * time_constant / gain
-    voltage = _quartic_peak(ka * a1, kv * v2 + ka * a2, kv * v3 + ka * a3, kv * v4)
+    voltage = quartic_peak(ka * a1, kv * v2 + ka * a2, kv * v3 + ka * a3, kv * v4)[0]
     kv, ka = damping, sign * inertia
-    torque = _quartic_peak(ka * a1, kv * v2 + ka * a2, kv * v3 + ka * a3, kv * v4)
+    torque = quartic_peak(ka * a1, kv * v2 + ka * a2, kv * v3 + ka * a3, kv * v4)[0]
     return PhasePeaks(velocity, acceleration, jerk, voltage, torque)
