@@ -13,7 +13,7 @@ backwards, so it has the same velocity and the opposite acceleration
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
 #: trailing coefficients below this fraction of the largest count as zero
 NEGLIGIBLE = 1e-12
@@ -139,23 +139,35 @@ def quartic_peak(e1: float, e2: float, e3: float, e4: float) -> tuple[float, flo
 
 def quadratic_peak(j0: float, j1: float, j2: float) -> tuple[float, float, float]:
     """The same for j0 + j1 s + j2 s^2: the ends and the vertex."""
-    candidates = [0.0, 1.0]
-    if j2 != 0.0 and 0.0 < -j1 / (2.0 * j2) < 1.0:
-        candidates.append(-j1 / (2.0 * j2))
-    value, s = max((abs(j0 + s * (j1 + s * j2)), s) for s in candidates)
-    return value, s, math.copysign(1.0, j0 + s * (j1 + s * j2))
+    end = j0 + j1 + j2
+    best, where, value = (abs(j0), 0.0, j0) if abs(j0) >= abs(end) else (abs(end), 1.0, end)
+    if j2 != 0.0:
+        s = -j1 / (2.0 * j2)
+        if 0.0 < s < 1.0 and abs(j0 + s * (j1 + s * j2)) > best:
+            value = j0 + s * (j1 + s * j2)
+            best, where = abs(value), s
+    return best, where, math.copysign(1.0, value)
 
 
 def phase_peaks(distance: float, w: float, h: float, sign: float, gain: float,
-                time_constant: float, inertia: float, damping: float) -> PhasePeaks:
+                time_constant: float, inertia: float, damping: float,
+                mirror: Optional[PhasePeaks] = None) -> PhasePeaks:
     """Exact peaks of one phase; sign is +1 for acceleration, -1 for deceleration.
 
     Voltage (eq. 24 solved for u) and torque (eq. 21) are the motor's linear
     combinations of velocity and the phase's signed acceleration, quartics in s.
     Velocity and acceleration vanish together at s = 0; acceleration
     s (1 - s)(alpha + beta s) has its one inner velocity extremum at -alpha/beta.
+    mirror: the peaks of a phase with the same distance, w and h and the other
+    sign, whose velocity, acceleration and jerk peaks are this one's.
     """
     (_, _, v2, v3, v4), (_, a1, a2, a3), (j0, j1, j2) = motion_coefficients(distance, w, h)
+    kv, ka = 1.0 / gain, sign * time_constant / gain
+    voltage = quartic_peak(ka * a1, kv * v2 + ka * a2, kv * v3 + ka * a3, kv * v4)[0]
+    kv, ka = damping, sign * inertia
+    torque = quartic_peak(ka * a1, kv * v2 + ka * a2, kv * v3 + ka * a3, kv * v4)[0]
+    if mirror is not None:
+        return PhasePeaks(mirror.velocity, mirror.acceleration, mirror.jerk, voltage, torque)
     end_velocity = v2 + v3 + v4
     velocity = abs(end_velocity)
     beta = -a3
@@ -166,8 +178,4 @@ def phase_peaks(distance: float, w: float, h: float, sign: float, gain: float,
     for s in unit_roots(j0, j1, j2):
         acceleration = max(acceleration, abs(s * (a1 + s * (a2 + s * a3))))
     jerk = quadratic_peak(j0, j1, j2)[0]
-    kv, ka = 1.0 / gain, sign * time_constant / gain
-    voltage = quartic_peak(ka * a1, kv * v2 + ka * a2, kv * v3 + ka * a3, kv * v4)[0]
-    kv, ka = damping, sign * inertia
-    torque = quartic_peak(ka * a1, kv * v2 + ka * a2, kv * v3 + ka * a3, kv * v4)[0]
     return PhasePeaks(velocity, acceleration, jerk, voltage, torque)

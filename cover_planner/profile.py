@@ -180,9 +180,12 @@ class Profile:
         v = self.cruise_velocity
         decel_width = self.t3 - self.t2
         constants = (motor.gain, motor.time_constant, motor.inertia, motor.damping)
-        accel = phase_peaks(self.theta1 - self.theta0, v * self.t1, self.t1, 1.0, *constants)
-        decel = phase_peaks(self.theta3 - self.theta2, v * decel_width, decel_width, -1.0,
-                            *constants)
+        accel_phase = (self.theta1 - self.theta0, v * self.t1, self.t1)
+        decel_phase = (self.theta3 - self.theta2, v * decel_width, decel_width)
+        accel = phase_peaks(*accel_phase, 1.0, *constants)
+        # mirror-image phases (the closed-form optimum) share their kinematic peaks
+        decel = phase_peaks(*decel_phase, -1.0, *constants,
+                            mirror=accel if decel_phase == accel_phase else None)
         peaks = Peaks(*map(max, accel, decel))
         self.__dict__['_peaks'] = (motor, peaks)
         return peaks
