@@ -21,7 +21,8 @@ from cover_planner import messages
 from cover_planner.limits import Limits
 from cover_planner.node_main import run
 from cover_planner.node_params import Param, Settings
-from cover_planner.plan import Method, PlanRequest, plan
+from cover_planner.plan import Method, PlanRequest
+from cover_planner.plan_cache import PlanCache, rest_moves
 from cover_planner.polling import Polled, ignore, take_all
 from cover_planner.vibration import DEFAULT_DAMPING, DEFAULT_FREQUENCY_TOLERANCE, DEFAULT_LEVER, \
     DEFAULT_MAX_RESIDUAL, Mode
@@ -73,7 +74,8 @@ class Planner(Node):
         self._stamp = None
         self._motion_state = 'idle'
         self._pending_until = None  # published, not yet confirmed by the controller
-        self.settings = Settings(self, PARAMS, self._check)
+        self._plans = PlanCache()
+        self.settings = Settings(self, PARAMS, self._apply)
         self._publisher = self.create_publisher(JointTrajectory, messages.TRAJECTORY_TOPIC,
                                                 messages.LATCHED)
         self._states = self.create_subscription(JointState, messages.JOINT_STATES_TOPIC, ignore,
@@ -87,6 +89,13 @@ class Planner(Node):
         # also warms rclpy's logging (its first call scans every module: tens of ms)
         self.get_logger().info(f'ready: open {self.settings["open_position"]:.6g} rad, '
                                f'closed {self.settings["closed_position"]:.6g} rad')
+
+    def _apply(self, values: dict[str, Any]) -> None:
+        """Check new settings, then plan the open and close moves for them ahead."""
+        self._check(values)
+        self._plans.prepare(rest_moves(values['open_position'], values['closed_position'],
+                                       lambda start, target: _request(values, start, target)),
+                            values['sample_period'])
 
     @staticmethod
     def _check(values: dict[str, Any]) -> None:
@@ -147,19 +156,22 @@ class Planner(Node):
         if abs(target - self._position) <= values['goal_tolerance']:
             return False, (f'already at {target_name} {target:.6g} rad (measured '
                            f'{self._position:.6g} rad)')
-        request = PlanRequest(start=self._position, target=target, duration=values['duration'],
-                              method=Method(values['method']), b=values['b'],
-                              limits=_limits(values), min_time=values['min_time'],
-                              **_vibration(values))
-        result = plan(request)
+        planned = self._plans.plan(_request(values, self._position, target),
+                                   values['sample_period'])
+        result = planned.result
         if not result.ok:
             return False, result.message
-        points = result.points(values['sample_period'])
-        self._publisher.publish(messages.to_message(points, values['joint_name']))
+        self._publisher.publish(messages.to_message(planned.points, values['joint_name']))
         # busy until the controller reports on it, or the motion would have ended
         self._pending_until = self.get_clock().now() + Duration(
-            seconds=points.duration + PENDING_GRACE)
+            seconds=planned.points.duration + PENDING_GRACE)
         return True, result.message
+
+
+def _request(values: dict[str, Any], start: float, target: float) -> PlanRequest:
+    return PlanRequest(start=start, target=target, duration=values['duration'],
+                       method=Method(values['method']), b=values['b'],
+                       limits=_limits(values), min_time=values['min_time'], **_vibration(values))
 
 
 def _limits(values: dict[str, Any]) -> Limits:

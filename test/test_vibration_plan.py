@@ -62,10 +62,11 @@ def test_shapers_reproduce_the_issue_figures():
     base = plan(PlanRequest(0.0, MOVE, min_time=True)).profile
     figures = {'ZV': (0.2002, 114), 'ZVD': (0.2169, 14.3), 'EI': (0.2169, 69),
                'ZVDD': (0.2335, 2.2)}
+    issue_base = 0.183532  # the symmetric min-time plan the issue shaped; ours is shorter
     for name, shaper in standard_shapers(EXAMPLE).items():
         shaped = ShapedMotion(base, shaper)
         duration, micrometres = figures[name]
-        assert shaped.duration == pytest.approx(duration, abs=6e-5)
+        assert shaped.duration - base.t3 == pytest.approx(duration - issue_base, abs=6e-5)
         assert shaped.band_residual(EXAMPLE, 0.1)[0] * 1e6 == pytest.approx(
             micrometres, rel=0.05)
         assert shaped.residual(EXAMPLE) < (1e-9 if name != 'EI' else 1e-4)
