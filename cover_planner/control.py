@@ -142,6 +142,10 @@ class ControlLaw:
             raise ValueError('no feedback on joint_states yet')
         if self.state == MOVING:
             raise ValueError('a motion is running: wait for it to end')
+        age = (now - self.feedback_sample.stamp) * NS
+        if age > self.settings.feedback_timeout:
+            raise ValueError(f'the newest feedback is {age:.4f} s old (feedback_timeout '
+                             f'{self.settings.feedback_timeout:g} s)')
         measured = self.feedback_sample.position
         distance = abs(float(points.positions[0]) - measured)
         if distance > self.settings.start_tolerance:

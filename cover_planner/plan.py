@@ -147,6 +147,18 @@ class PlanResult:
 def plan(request: PlanRequest) -> PlanResult:
     """Plan the move; the result's status says whether the limits could be met."""
     started = time.perf_counter()
+    try:
+        return _plan(request, started)
+    except ArithmeticError as error:
+        # limits so extreme (1e-300 rad/s^2, say) that the shortest move overflows a float
+        message = (f'infeasible: no move can be computed within these limits '
+                   f'({", ".join(f"{n} {v:g}" for n, v in request.effective_limits().items())}'
+                   f'): {error}')
+        return PlanResult(PlanStatus.INFEASIBLE, request, compute_time=time.perf_counter() -
+                          started, message=message)
+
+
+def _plan(request: PlanRequest, started: float) -> PlanResult:
     limits = request.effective_limits()
     if request.mode is not None:
         return _with_mode(request, limits, started)

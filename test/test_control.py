@@ -122,6 +122,15 @@ def test_refusals_name_the_reason_and_nothing_moves(setup, reason):
     assert law.state == ABORTED and law.tick(0) == 0.0
 
 
+def test_a_trajectory_is_refused_when_the_feedback_is_already_too_old():
+    law = ControlLaw(ControlSettings(), realtime=False)
+    law.feedback(0.0, 0.0, 0)
+    with pytest.raises(ValueError, match='newest feedback is 0.0210 s old'):
+        law.accept(points(), 21 * MS)
+    law.accept(points(), 20 * MS)
+    assert law.state == MOVING
+
+
 def test_a_trajectory_published_before_the_controller_started_is_not_replayed():
     law = ControlLaw(ControlSettings(), realtime=False, started=10 * MS)
     law.feedback(0.0, 0.0, 0)

@@ -193,3 +193,10 @@ def test_fixed_time_with_limits_meets_them_or_says_why(move, t3, limits):
         assert result.shortest_duration > 0
         assert plan(PlanRequest(move[0], move[1], result.shortest_duration * (1 + 1e-6),
                                 limits=limits)).ok
+
+
+@pytest.mark.parametrize('name', ['velocity', 'acceleration'])
+def test_limits_too_small_to_compute_are_refused_by_name_not_raised(name):
+    result = plan(PlanRequest(0.0, math.radians(120.0), 0.2, limits=Limits(**{name: 1e-300})))
+    assert result.status is PlanStatus.INFEASIBLE
+    assert f'{name} 1e-300' in result.message
