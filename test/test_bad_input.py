@@ -10,6 +10,8 @@ from rclpy.parameter import Parameter
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from cover_planner import messages
+from cover_planner.limits import Limits
+from cover_planner.plan import PlanRequest, plan
 from cover_sim.closed_loop import ClosedLoop
 
 DOMAIN = 73
@@ -137,4 +139,6 @@ def test_infeasible_limits_refuse_the_request_with_the_shortest_duration(loop):
     finally:
         planner.set_parameters([Parameter('max_torque', value=0.0)])
     assert not response.success
-    assert 'torque limit' in response.message and '0.2068' in response.message
+    shortest = plan(PlanRequest(0.0, math.radians(120.0), limits=Limits(torque=1.0),
+                                min_time=True)).profile.t3
+    assert 'torque limit' in response.message and f'{shortest:.6f} s' in response.message
