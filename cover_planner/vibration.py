@@ -116,6 +116,13 @@ class Spectrum:
     def duration(self) -> float:
         return self.times[-1]
 
+    def scaled(self, time: float, distance: float) -> 'Spectrum':
+        """The same motion stretched time-fold in time and distance-fold in angle:
+        a(t) -> distance / time^2 a(t / time), so a^(i) jumps scale by distance / time^(2+i)."""
+        return Spectrum(tuple(t * time for t in self.times),
+                        tuple(tuple(d * distance / time ** (2 + i) for i, d in enumerate(jump))
+                              for jump in self.jumps))
+
     def transform(self, s: complex) -> complex:
         """int_0^T a(t) e^{s (t - T)} dt, exactly."""
         w = -1.0 / s

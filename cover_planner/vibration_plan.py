@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Optional, Union
 
 import numpy as np
@@ -27,11 +28,11 @@ import numpy as np
 from cover_planner.limits import Limits
 from cover_planner.motor import MotorParameters
 from cover_planner.optimal import optimal_profile
-from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, on_time_grid
+from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, horner, on_time_grid
 from cover_planner.shaping import IDENTITY, Shaper, ShapedMotion, base_spectrum, \
     points_spectrum, standard_shapers, zv_chain
 from cover_planner.trajectory import PointTrajectory, profile_points
-from cover_planner.vibration import Mode, check_tolerance, worst_over_band
+from cover_planner.vibration import Mode, Spectrum, check_tolerance, worst_over_band
 
 Motion = Union[Profile, ShapedMotion]
 
@@ -113,35 +114,61 @@ def shaped_optimum(theta0: float, theta3: float, base_duration: float, shaper: S
     return base if shaper is IDENTITY else ShapedMotion(base, shaper)
 
 
-def _sampled_ratio(motion: Motion, limits: Limits, motor: MotorParameters) -> float:
-    """Worst peak / limit from samples (search only; never below-true by much)."""
+@lru_cache(maxsize=None)
+def _unit_optimum() -> tuple[Spectrum, tuple[np.ndarray, ...]]:
+    """The optimum moving 1 rad in 1 s: its acceleration's Spectrum, and its acceleration
+    phase's velocity, acceleration and jerk coefficients (ascending, local time).
+
+    The optimum of a move D in Tb is this shape scaled (t1 = t2 = Tb / 2, a11 = 11/6 D / Tb,
+    mirror-image phases), so the search never builds a Profile per candidate base.
+    """
+    unit = optimal_profile(0.0, 1.0, 1.0)
+    return base_spectrum(unit), tuple(unit.coefficients(k)[0].copy() for k in (1, 2, 3))
+
+
+def _optimum_spectrum(move: float, base_duration: float) -> Spectrum:
+    """base_spectrum(optimal_profile(0, move, base_duration)), by scaling."""
+    return _unit_optimum()[0].scaled(base_duration, move)
+
+
+def _sampled_ratio(move: float, base_duration: float, shaper: Shaper, limits: Limits,
+                   motor: MotorParameters) -> float:
+    """Worst peak / limit of the shaped optimum, from samples (search only; never
+    below-true by much). The rigid optimum's peaks are exact."""
     if not limits:
         return 0.0
-    if isinstance(motion, Profile):
-        return limits.worst(motion.peaks(motor))[1]
-    base, shaper = motion.base, motion.shaper
-    t = np.linspace(0.0, motion.duration, PEAK_SAMPLES)
-    shifted = t[:, None] - np.asarray(shaper.times)[None, :]
-    weights = np.asarray(shaper.amplitudes)
-    vel, acc, jerk = (base.evaluate(shifted, k) @ weights for k in (1, 2, 3))
-    peaks = Peaks(*(float(np.abs(x).max()) for x in
+    if shaper is IDENTITY:
+        return limits.worst(optimal_profile(0.0, move, base_duration).peaks(motor))[1]
+    velocity, acceleration, jerk = _unit_optimum()[1]
+    t = np.linspace(0.0, on_time_grid(base_duration + shaper.length), PEAK_SAMPLES)
+    x = (t[:, None] - np.asarray(shaper.times)[None, :]) / base_duration
+    inside = ((x >= 0.0) & (x <= 1.0)) * np.asarray(shaper.amplitudes)[None, :]
+    # the deceleration phase mirrors the acceleration phase: same velocity and jerk,
+    # opposite acceleration
+    mirrored = x > 0.5
+    local = np.where(mirrored, 1.0 - x, x).clip(0.0, 0.5)
+    scale = move / base_duration
+    vel = (horner(velocity, local) * inside).sum(axis=1) * scale
+    acc = (horner(acceleration, local) * np.where(mirrored, -inside, inside)).sum(axis=1) * \
+        (scale / base_duration)
+    jerk = (horner(jerk, local) * inside).sum(axis=1) * (scale / base_duration**2)
+    peaks = Peaks(*(float(np.abs(v).max()) for v in
                     (vel, acc, jerk, motor.voltage(vel, acc), motor.torque(vel, acc))))
     return limits.worst(peaks)[1]
 
 
-def _band(motion: Motion, spec: VibrationSpec, refine_steps: int = SEARCH_REFINE) -> float:
-    """Worst A over the band of the motion as planned (base x shaper)."""
-    if isinstance(motion, Profile):
-        spectrum, mode = base_spectrum(motion), spec.mode
-        residual = lambda f: spectrum.amplitude(f, mode.damping, mode.lever)  # noqa: E731
+def _band(move: float, base_duration: float, shaper: Shaper, spec: VibrationSpec,
+          refine_steps: int = SEARCH_REFINE) -> float:
+    """Worst A over the band of the shaped optimum as planned (base x shaper)."""
+    spectrum, mode = _optimum_spectrum(move, base_duration), spec.mode
+    zeta, lever = mode.damping, mode.lever
+    if shaper is IDENTITY:
+        residual = lambda f: spectrum.amplitude(f, zeta, lever)  # noqa: E731
     else:
-        residual = motion.amplitude(spec.mode)
-    return worst_over_band(residual, spec.mode, spec.tolerance, motion_duration(motion),
+        residual = lambda f: spectrum.amplitude(f, zeta, lever) * shaper.factor_at(f, zeta)  # noqa
+    return worst_over_band(residual, mode, spec.tolerance,
+                           on_time_grid(base_duration + shaper.length),
                            refine_steps=refine_steps)[0]
-
-
-def motion_duration(motion: Motion) -> float:
-    return motion.t3 if isinstance(motion, Profile) else motion.duration
 
 
 def shortest_base(theta0: float, theta3: float, shaper: Shaper, limits: Limits,
@@ -150,7 +177,7 @@ def shortest_base(theta0: float, theta3: float, shaper: Shaper, limits: Limits,
 
     The binding peaks scale nearly as 1/Tb^2, so Tb sqrt(ratio) converges in a few steps.
     """
-    ratio = lambda tb: _sampled_ratio(shaped_optimum(theta0, theta3, tb, shaper), limits, motor)  # noqa
+    ratio = lambda tb: _sampled_ratio(theta3 - theta0, tb, shaper, limits, motor)  # noqa
     tb = guess
     for _ in range(NEWTON_STEPS):
         tb *= math.sqrt(ratio(tb))
@@ -208,9 +235,10 @@ def shortest_with(theta0: float, theta3: float, shaper: Shaper, spec: VibrationS
                          _rigid_guess(theta0, theta3, limits, motor))
     step = BAND_STEP * 2.0 * math.pi / spec.mode.damped_frequency
     for k in range(BAND_STEPS):
-        motion = shaped_optimum(theta0, theta3, on_time_grid(base + k * step), shaper)
-        if _band(motion, spec) <= DESIGN_MARGIN * spec.bound:
-            found = _settle_within(motion, spec, limits, motor)
+        tb = on_time_grid(base + k * step)
+        if _band(theta3 - theta0, tb, shaper, spec) <= DESIGN_MARGIN * spec.bound:
+            found = _settle_within(shaped_optimum(theta0, theta3, tb, shaper), spec, limits,
+                                   motor)
             if found is not None:
                 return found
     return None
@@ -238,9 +266,10 @@ def minimum_time(theta0: float, theta3: float, spec: VibrationSpec, limits: Limi
             for k in range(first, last):
                 if best is not None and total + k * step >= best.duration:
                     break
-                motion = shaped_optimum(theta0, theta3, on_time_grid(base + k * step), shaper)
-                if _band(motion, spec) <= DESIGN_MARGIN * spec.bound:
-                    plan = _settle_within(motion, spec, limits, motor)
+                tb = on_time_grid(base + k * step)
+                if _band(theta3 - theta0, tb, shaper, spec) <= DESIGN_MARGIN * spec.bound:
+                    plan = _settle_within(shaped_optimum(theta0, theta3, tb, shaper), spec,
+                                          limits, motor)
                     if plan is not None and (best is None or plan.duration < best.duration):
                         best = plan
                     break
@@ -252,17 +281,16 @@ def fixed_time(theta0: float, theta3: float, duration: float, spec: VibrationSpe
     """The candidate of least peak acceleration that lasts duration and meets the limits
     and the bound, or None. Candidates go in order of peak acceleration; the first that
     passes wins."""
-    found = []
+    move, found = theta3 - theta0, []
     for shaper in candidates(spec):
         tb = on_time_grid(duration - shaper.length)
         if tb >= 10 * TIME_RESOLUTION:
-            motion = shaped_optimum(theta0, theta3, tb, shaper)
-            found.append((_peak_acceleration(motion), motion))
-    for _, motion in sorted(found, key=lambda item: item[0]):
-        if _band(motion, spec) > DESIGN_MARGIN * spec.bound or \
-                _sampled_ratio(motion, limits, motor) > 1.0:
+            found.append((_peak_acceleration(move, tb, shaper), tb, shaper))
+    for _, tb, shaper in sorted(found, key=lambda item: item[0]):
+        if _band(move, tb, shaper, spec) > DESIGN_MARGIN * spec.bound or \
+                _sampled_ratio(move, tb, shaper, limits, motor) > 1.0:
             continue
-        plan = settle(motion, spec, motor)
+        plan = settle(shaped_optimum(theta0, theta3, tb, shaper), spec, motor)
         if _acceptable(plan, spec, limits):
             return plan
     return None
@@ -272,10 +300,9 @@ def _acceptable(plan: VibrationPlan, spec: VibrationSpec, limits: Limits) -> boo
     return plan.band_residual <= spec.bound and limits.worst(plan.peaks)[1] <= 1.0
 
 
-def _peak_acceleration(motion: Motion) -> float:
-    if isinstance(motion, Profile):
-        return motion.peaks().acceleration
-    return _sampled_ratio(motion, Limits(acceleration=1.0), MotorParameters())
+def _peak_acceleration(move: float, base_duration: float, shaper: Shaper) -> float:
+    return _sampled_ratio(move, base_duration, shaper, Limits(acceleration=1.0),
+                          MotorParameters())
 
 
 def band_of(points: PointTrajectory, spec: VibrationSpec) -> tuple[float, float]:
