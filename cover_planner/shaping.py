@@ -152,9 +152,8 @@ class ShapedMotion:
 
     def evaluate(self, t, order: int = 0) -> np.ndarray:
         """d^order theta / dt^order at times t, from the base's exact evaluation."""
-        t = np.asarray(t, dtype=float)
-        return sum(a * self.base.evaluate(t - u, order)
-                   for u, a in zip(self.shaper.times, self.shaper.amplitudes))
+        shifted = np.asarray(t, dtype=float)[..., None] - np.asarray(self.shaper.times)
+        return self.base.evaluate(shifted, order) @ np.asarray(self.shaper.amplitudes)
 
     def points(self) -> PointTrajectory:
         """Points at every breakpoint: the quintic Hermite between them is the motion."""

@@ -178,11 +178,14 @@ REFINE_STEPS = 40
 
 def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: float,
                     span: float, samples_per_period: int = SAMPLES_PER_PERIOD,
-                    refine_steps: int = REFINE_STEPS) -> tuple[float, float]:
+                    refine_steps: int = REFINE_STEPS,
+                    above: float = math.inf) -> tuple[float, float]:
     """Largest residual(f) over f in (1 -+ tolerance) mode.frequency (Hz), and that f.
 
     A(f) of a motion (or shaping) lasting span s varies over no less than 1/span Hz:
     samples that close give every local maximum a bracket, which golden-section refines.
+    The first sample above `above` is returned at once: the worst is at least that, which
+    is all a caller comparing with `above` needs.
     """
     check_tolerance(tolerance)
     low, high = mode.frequency * (1.0 - tolerance), mode.frequency * (1.0 + tolerance)
@@ -191,7 +194,11 @@ def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: f
     count = max(3, math.ceil((high - low) * span * samples_per_period) + 1)
     step = (high - low) / (count - 1)
     grid = [low + k * step for k in range(count)]
-    values = [residual(f) for f in grid]
+    values = []
+    for f in grid:
+        values.append(residual(f))
+        if values[-1] > above:
+            return values[-1], f
     best, where = max(zip(values, grid))
     for k in range(count):
         left, right = max(k - 1, 0), min(k + 1, count - 1)

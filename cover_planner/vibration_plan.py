@@ -93,8 +93,10 @@ class VibrationSpec:
                 self.mode.frequency * (1.0 + self.tolerance))
 
 
-def candidates(spec: VibrationSpec) -> list[Shaper]:
-    """The rigid motion, the standard shapers and ZV chains spread over the band."""
+@lru_cache(maxsize=64)
+def candidates(spec: VibrationSpec) -> tuple[Shaper, ...]:
+    """The rigid motion, the standard shapers and ZV chains spread over the band (a pure
+    function of the spec, so kept for the next plan with the same mode and band)."""
     found = [IDENTITY, *standard_shapers(spec.mode).values()]
     half_width = max(spec.tolerance, 0.02)
     for count in CHAIN_LENGTHS:
@@ -104,7 +106,7 @@ def candidates(spec: VibrationSpec) -> list[Shaper]:
                 factors = [1.0 + half_width * (centre + width * x) for x in nodes]
                 if min(factors) > 0.05:
                     found.append(zv_chain(spec.mode, factors))
-    return found
+    return tuple(found)
 
 
 def shaped_optimum(theta0: float, theta3: float, base_duration: float, shaper: Shaper) -> Motion:
@@ -157,8 +159,16 @@ def _sampled_ratio(move: float, base_duration: float, shaper: Shaper, limits: Li
     return limits.worst(peaks)[1]
 
 
+def _meets_band(move: float, base_duration: float, shaper: Shaper,
+                spec: VibrationSpec) -> bool:
+    """Whether the shaped optimum's worst A over the band (base x shaper) is within the
+    bound tightened by DESIGN_MARGIN; stops at the first sample above it."""
+    level = DESIGN_MARGIN * spec.bound
+    return _band(move, base_duration, shaper, spec, above=level) <= level
+
+
 def _band(move: float, base_duration: float, shaper: Shaper, spec: VibrationSpec,
-          refine_steps: int = SEARCH_REFINE) -> float:
+          refine_steps: int = SEARCH_REFINE, above: float = math.inf) -> float:
     """Worst A over the band of the shaped optimum as planned (base x shaper)."""
     spectrum, mode = _optimum_spectrum(move, base_duration), spec.mode
     zeta, lever = mode.damping, mode.lever
@@ -168,7 +178,7 @@ def _band(move: float, base_duration: float, shaper: Shaper, spec: VibrationSpec
         residual = lambda f: spectrum.amplitude(f, zeta, lever) * shaper.factor_at(f, zeta)  # noqa
     return worst_over_band(residual, mode, spec.tolerance,
                            on_time_grid(base_duration + shaper.length),
-                           refine_steps=refine_steps)[0]
+                           refine_steps=refine_steps, above=above)[0]
 
 
 def shortest_base(theta0: float, theta3: float, shaper: Shaper, limits: Limits,
@@ -196,8 +206,15 @@ def settle(motion: Motion, spec: VibrationSpec, motor: MotorParameters) -> Vibra
     """Points, exact peaks and the residuals of the rebuilt points."""
     points = profile_points(motion) if isinstance(motion, Profile) else motion.points()
     spectrum = points_spectrum(points)
+    if isinstance(motion, Profile):
+        band = spectrum.band_residual(spec.mode, spec.tolerance)[0]
+    else:
+        # the points rebuild the motion exactly, so their A(f) is base x shaper: that
+        # (a few exponentials per frequency) finds the worst frequency, the points give A
+        where = motion.band_residual(spec.mode, spec.tolerance)[1]
+        band = spectrum.amplitude(where, spec.mode.damping, spec.mode.lever)
     return VibrationPlan(motion, points, points.peaks(motor), spectrum.residual(spec.mode),
-                         spectrum.band_residual(spec.mode, spec.tolerance)[0])
+                         band)
 
 
 def _settle_within(motion: Motion, spec: VibrationSpec, limits: Limits,
@@ -236,7 +253,7 @@ def shortest_with(theta0: float, theta3: float, shaper: Shaper, spec: VibrationS
     step = BAND_STEP * 2.0 * math.pi / spec.mode.damped_frequency
     for k in range(BAND_STEPS):
         tb = on_time_grid(base + k * step)
-        if _band(theta3 - theta0, tb, shaper, spec) <= DESIGN_MARGIN * spec.bound:
+        if _meets_band(theta3 - theta0, tb, shaper, spec):
             found = _settle_within(shaped_optimum(theta0, theta3, tb, shaper), spec, limits,
                                    motor)
             if found is not None:
@@ -267,7 +284,7 @@ def minimum_time(theta0: float, theta3: float, spec: VibrationSpec, limits: Limi
                 if best is not None and total + k * step >= best.duration:
                     break
                 tb = on_time_grid(base + k * step)
-                if _band(theta3 - theta0, tb, shaper, spec) <= DESIGN_MARGIN * spec.bound:
+                if _meets_band(theta3 - theta0, tb, shaper, spec):
                     plan = _settle_within(shaped_optimum(theta0, theta3, tb, shaper), spec,
                                           limits, motor)
                     if plan is not None and (best is None or plan.duration < best.duration):
@@ -287,7 +304,7 @@ def fixed_time(theta0: float, theta3: float, duration: float, spec: VibrationSpe
         if tb >= 10 * TIME_RESOLUTION:
             found.append((_peak_acceleration(move, tb, shaper), tb, shaper))
     for _, tb, shaper in sorted(found, key=lambda item: item[0]):
-        if _band(move, tb, shaper, spec) > DESIGN_MARGIN * spec.bound or \
+        if not _meets_band(move, tb, shaper, spec) or \
                 _sampled_ratio(move, tb, shaper, limits, motor) > 1.0:
             continue
         plan = settle(shaped_optimum(theta0, theta3, tb, shaper), spec, motor)
