@@ -110,17 +110,22 @@ def timing(repeat: int) -> None:
         'min time, rigid (no mode)': PlanRequest(0.0, MOVE, min_time=True),
         'min time, mode 30 Hz +-10 %': PlanRequest(0.0, MOVE, min_time=True, mode=mode),
     }
-    print(f'\nPlanning time over {repeat} runs per case (shared 2-core machine: noisy)')
-    print(f'  {"case":<40} {"median / ms":>12} {"min / ms":>9} {"max / ms":>9}')
+    print(f'\nPlanning time over {repeat} runs per case (shared 2-core machine: noisy); '
+          f'"first" is the first plan of the case, before the caches per mode, band, move '
+          f'and limits (vibration_plan.candidates, shortest_base) hold it')
+    print(f'  {"case":<40} {"first / ms":>11} {"median / ms":>12} {"min / ms":>9} '
+          f'{"max / ms":>9}')
     for name, request in cases.items():
+        started = time.perf_counter()
         plan(request)
+        first = (time.perf_counter() - started) * 1e3
         samples = []
         for _ in range(repeat):
             started = time.perf_counter()
             plan(request)
             samples.append(time.perf_counter() - started)
         samples = np.array(samples) * 1e3
-        print(f'  {name:<40} {np.median(samples):>12.2f} {samples.min():>9.2f} '
+        print(f'  {name:<40} {first:>11.2f} {np.median(samples):>12.2f} {samples.min():>9.2f} '
               f'{samples.max():>9.2f}')
 
 

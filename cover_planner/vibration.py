@@ -194,11 +194,12 @@ def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: f
     count = max(3, math.ceil((high - low) * span * samples_per_period) + 1)
     step = (high - low) / (count - 1)
     grid = [low + k * step for k in range(count)]
-    values = []
-    for f in grid:
-        values.append(residual(f))
-        if values[-1] > above:
-            return values[-1], f
+    values = [0.0] * count
+    # the ends first: a shaper's zeros lie inside the band, so A is largest there
+    for k in (0, count - 1, *range(1, count - 1)):
+        values[k] = residual(grid[k])
+        if values[k] > above:
+            return values[k], grid[k]
     best, where = max(zip(values, grid))
     for k in range(count):
         left, right = max(k - 1, 0), min(k + 1, count - 1)

@@ -187,7 +187,15 @@ def shortest_base(theta0: float, theta3: float, shaper: Shaper, limits: Limits,
 
     The binding peaks scale nearly as 1/Tb^2, so Tb sqrt(ratio) converges in a few steps.
     """
-    ratio = lambda tb: _sampled_ratio(theta3 - theta0, tb, shaper, limits, motor)  # noqa
+    return _shortest_base(theta3 - theta0, shaper, limits, motor, guess)
+
+
+@lru_cache(maxsize=1024)
+def _shortest_base(move: float, shaper: Shaper, limits: Limits, motor: MotorParameters,
+                   guess: float) -> float:
+    """shortest_base, kept per (move, shaper, limits, motor, guess): a pure function, and a
+    planner plans the same few moves (open, close) again and again."""
+    ratio = lambda tb: _sampled_ratio(move, tb, shaper, limits, motor)  # noqa: E731
     tb = guess
     for _ in range(NEWTON_STEPS):
         tb *= math.sqrt(ratio(tb))
