@@ -116,6 +116,13 @@ class Spectrum:
     def duration(self) -> float:
         return self.times[-1]
 
+    def scaled(self, time: float, distance: float) -> 'Spectrum':
+        """The same motion stretched time-fold in time and distance-fold in angle:
+        a(t) -> distance / time^2 a(t / time), so a^(i) jumps scale by distance / time^(2+i)."""
+        return Spectrum(tuple(t * time for t in self.times),
+                        tuple(tuple(d * distance / time ** (2 + i) for i, d in enumerate(jump))
+                              for jump in self.jumps))
+
     def transform(self, s: complex) -> complex:
         """int_0^T a(t) e^{s (t - T)} dt, exactly."""
         w = -1.0 / s
@@ -171,11 +178,14 @@ REFINE_STEPS = 40
 
 def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: float,
                     span: float, samples_per_period: int = SAMPLES_PER_PERIOD,
-                    refine_steps: int = REFINE_STEPS) -> tuple[float, float]:
+                    refine_steps: int = REFINE_STEPS,
+                    above: float = math.inf) -> tuple[float, float]:
     """Largest residual(f) over f in (1 -+ tolerance) mode.frequency (Hz), and that f.
 
     A(f) of a motion (or shaping) lasting span s varies over no less than 1/span Hz:
     samples that close give every local maximum a bracket, which golden-section refines.
+    The first sample above `above` is returned at once: the worst is at least that, which
+    is all a caller comparing with `above` needs.
     """
     check_tolerance(tolerance)
     low, high = mode.frequency * (1.0 - tolerance), mode.frequency * (1.0 + tolerance)
@@ -184,7 +194,12 @@ def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: f
     count = max(3, math.ceil((high - low) * span * samples_per_period) + 1)
     step = (high - low) / (count - 1)
     grid = [low + k * step for k in range(count)]
-    values = [residual(f) for f in grid]
+    values = [0.0] * count
+    # the ends first: a shaper's zeros lie inside the band, so A is largest there
+    for k in (0, count - 1, *range(1, count - 1)):
+        values[k] = residual(grid[k])
+        if values[k] > above:
+            return values[k], grid[k]
     best, where = max(zip(values, grid))
     for k in range(count):
         left, right = max(k - 1, 0), min(k + 1, count - 1)
