@@ -25,7 +25,7 @@ from cover_planner.motor import MotorParameters
 from cover_planner.node_main import WarnOnce, run
 from cover_planner.node_params import Param, Settings
 from cover_planner.pid import PidGains
-from cover_planner.polling import Polled, ignore, realtime_priority, run_periodically, take_all
+from cover_planner.polling import Polled, RealtimeLoop, ignore, take_all
 
 DEFAULT_GAINS = PidGains()
 
@@ -79,7 +79,6 @@ class Controller(Node):
         self._simulated = bool(self.get_parameter('use_sim_time').value)
         self._law = ControlLaw(realtime=not self._simulated, started=time.time_ns())
         self._timer = None
-        self._stop = threading.Event()
         self._warn_once = WarnOnce(self.get_logger())
         self.settings = Settings(self, PARAMS, self._apply)
         self._voltage = self.create_publisher(Float64, messages.VOLTAGE_TOPIC, messages.NEWEST)
@@ -98,10 +97,12 @@ class Controller(Node):
                                f'ki {values["ki"]:.4g}, kd {values["kd"]:.4g}, '
                                f'feedforward {values["feedforward"]}, '
                                f'{"simulated" if self._simulated else "realtime"} time')
-        self._thread = None
+        self._loop = None
         if not self._simulated:
-            self._thread = threading.Thread(target=self._run, name='control', daemon=True)
-            self._thread.start()
+            # realtime: one tick per period boundary of the monotonic clock
+            self._loop = RealtimeLoop('control', lambda: round(self._law.settings.period * 1e9),
+                                      self._tick, self.context, self.settings['thread_priority'],
+                                      self.get_logger().warning)
 
     def _apply(self, values: dict[str, Any]) -> None:
         settings = control_settings(values)
@@ -114,20 +115,11 @@ class Controller(Node):
             self._timer = self.create_timer(settings.period, self._tick)
 
     def destroy_node(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=1.0)
+        if self._loop is not None:
+            self._loop.stop()
         super().destroy_node()
 
     # the control period -----------------------------------------------------------------
-    def _run(self) -> None:
-        """Realtime: one tick per period boundary of the monotonic clock."""
-        problem = realtime_priority(self.settings['thread_priority'])
-        if problem:
-            self.get_logger().warning(problem)
-        run_periodically(lambda: round(self._law.settings.period * 1e9), self._tick, self._stop,
-                         self.context)
-
     def _tick(self) -> None:
         with self._lock:
             self._take_feedback()

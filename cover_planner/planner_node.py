@@ -28,6 +28,10 @@ from cover_planner.vibration import DEFAULT_DAMPING, DEFAULT_FREQUENCY_TOLERANCE
     DEFAULT_MAX_RESIDUAL, Mode
 from cover_planner.vibration_plan import VibrationSpec
 
+#: the mode frequency (Hz) the other mode parameters are checked at while the plan is rigid
+STAND_IN_FREQUENCY = 30.0
+#: finer extra points add nothing for a 1 kHz controller and make huge messages
+MIN_SAMPLE_PERIOD = 1e-3
 PENDING_GRACE = 1.0  # s past a published motion's end without word from the controller
 LIMIT_NAMES = ('velocity', 'acceleration', 'jerk', 'voltage', 'torque')
 LIMIT_UNITS = ('rad/s', 'rad/s^2', 'rad/s^3', 'V', 'N m')
@@ -44,10 +48,11 @@ PARAMS = [
       for name, unit in zip(LIMIT_NAMES, LIMIT_UNITS)],
     Param('min_time', False, 'plan the shortest move within the limits (Table I torque and '
                              '24 V unless given)'),
-    Param('sample_period', 0.0, 'extra points every this many s; 0 = phase boundaries only',
+    Param('sample_period', 0.0, 'extra points every this many s (>= 1 ms); 0 = phase '
+                                'boundaries only',
           0.0, 1.0),
-    Param('mode_frequency', 0.0, "the cover's first mode to plan for (Hz); 0 = rigid",
-          0.0, None),
+    Param('mode_frequency', 0.0, "the cover's first mode to plan for (Hz, its band within "
+                                 "1-500 Hz); 0 = rigid", 0.0, 500.0),
     Param('mode_damping', DEFAULT_DAMPING, 'damping ratio zeta of the mode', 0.0, 1.0),
     Param('mode_lever', DEFAULT_LEVER, 'effective lever L of the mode (m)', 0.0, None,
           low_open=True),
@@ -106,6 +111,9 @@ class Planner(Node):
                              f'{values["open_position"]!r} rad')
         if values['min_time'] and values['method'] == Method.SEARCH.value:
             raise ValueError('min_time works with methods optimal and paper_b, not search')
+        if 0.0 < values['sample_period'] < MIN_SAMPLE_PERIOD:
+            raise ValueError(f'sample_period must be 0 or >= {MIN_SAMPLE_PERIOD:g} s (the control '
+                             f'period), got {values["sample_period"]!r}')
         _vibration(values)
 
     def _take_joint_states(self) -> None:
@@ -180,10 +188,11 @@ def _limits(values: dict[str, Any]) -> Limits:
 
 
 def _vibration(values: dict[str, Any]) -> dict[str, Any]:
-    """PlanRequest's mode fields ({} when rigid); a damping, lever, bound or band that is
-    not allowed raises ValueError even while rigid, so switching the mode on cannot fail."""
+    """PlanRequest's mode fields ({} when rigid); a damping, lever, bound or tolerance that
+    is not allowed raises ValueError even while rigid (checked at a stand-in frequency)."""
     frequency = values['mode_frequency']
-    request = dict(mode=Mode(frequency or 1.0, values['mode_damping'], values['mode_lever']),
+    request = dict(mode=Mode(frequency or STAND_IN_FREQUENCY, values['mode_damping'],
+                             values['mode_lever']),
                    max_residual_vibration=values['max_residual_vibration'],
                    frequency_tolerance=values['frequency_tolerance'])
     VibrationSpec(request['mode'], request['max_residual_vibration'],

@@ -65,27 +65,42 @@ class Deadlines:
             self.next = now + self.period_ns
 
 
-def run_periodically(period_ns: Callable[[], int], tick: Callable[[], None],
-                     stop: threading.Event, context: Context) -> None:
-    """Call tick() at every period boundary until stop is set or the context shuts down.
+class RealtimeLoop:
+    """A node's periodic work on a thread of its own: SCHED_FIFO at priority when the system
+    allows it (else one warning), tick() at every period boundary of the monotonic clock, until
+    stop() or the context shuts down. An exception while shutting down (a publisher whose
+    context has gone) ends the loop quietly; any other is raised."""
 
-    An exception while shutting down (a publisher whose context has gone) ends
-    the loop quietly; any other is raised.
-    """
-    deadlines = Deadlines(period_ns())
-    while not stop.is_set() and context.ok():
-        remaining = deadlines.remaining()
-        if remaining > 0:
-            stop.wait(remaining * 1e-9)
-            continue
-        deadlines.period_ns = period_ns()
-        deadlines.advance()
-        try:
-            tick()
-        except Exception:  # noqa: BLE001 - see the docstring
-            if stop.is_set() or not context.ok():
-                return
-            raise
+    def __init__(self, name: str, period_ns: Callable[[], int], tick: Callable[[], None],
+                 context: Context, priority: int, warn: Callable[[str], None]) -> None:
+        self._period_ns, self._tick, self._context = period_ns, tick, context
+        self._priority, self._warn = priority, warn
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=1.0)
+
+    def _run(self) -> None:
+        problem = realtime_priority(self._priority)
+        if problem:
+            self._warn(problem)
+        deadlines = Deadlines(self._period_ns())
+        while not self._stop.is_set() and self._context.ok():
+            remaining = deadlines.remaining()
+            if remaining > 0:
+                self._stop.wait(remaining * 1e-9)
+                continue
+            deadlines.period_ns = self._period_ns()
+            deadlines.advance()
+            try:
+                self._tick()
+            except Exception:  # noqa: BLE001 - see the class docstring
+                if self._stop.is_set() or not self._context.ok():
+                    return
+                raise
 
 
 def realtime_priority(priority: int) -> str:

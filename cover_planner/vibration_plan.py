@@ -72,6 +72,9 @@ class VibrationPlan:
     def shaper(self) -> Optional[Shaper]:
         return self.motion.shaper if isinstance(self.motion, ShapedMotion) else None
 
+#: the mode frequencies (Hz) a plan can be shaped for
+PLANNABLE_BAND = (1.0, 500.0)
+
 
 @dataclass(frozen=True)
 class VibrationSpec:
@@ -86,6 +89,13 @@ class VibrationSpec:
             raise ValueError(f'max residual vibration must be finite and > 0 m, got '
                              f'{self.bound!r}')
         check_tolerance(self.tolerance)
+        low, high = self.band()
+        if low < PLANNABLE_BAND[0] or high > PLANNABLE_BAND[1]:
+            raise ValueError(
+                f'the band {low:g}-{high:g} Hz (mode_frequency {self.mode.frequency:g} Hz, '
+                f'frequency_tolerance {self.tolerance:g}) must lie within {PLANNABLE_BAND[0]:g}-'
+                f'{PLANNABLE_BAND[1]:g} Hz: a 1 kHz controller cannot shape a mode above '
+                f'500 Hz, and below 1 Hz a shaper lasts longer than a second')
 
     def band(self) -> tuple[float, float]:
         """The band's ends (Hz)."""

@@ -28,7 +28,7 @@ from cover_planner.motor import MotorParameters
 from cover_planner.node_main import WarnOnce, run
 from cover_planner.node_params import Param, Settings
 from cover_planner.plant import Plant
-from cover_planner.polling import Polled, ignore, realtime_priority, run_periodically, take_all
+from cover_planner.polling import Polled, RealtimeLoop, ignore, take_all
 from cover_planner.vibration import DEFAULT_DAMPING, DEFAULT_LEVER, Mode
 from cover_sim.drive import Drive
 
@@ -81,8 +81,7 @@ class Sim(Node):
                                              messages.STATES)
         self._state = JointState(name=[self.settings['joint_name']], position=[0.0],
                                  velocity=[0.0], effort=[0.0])
-        self._stop = threading.Event()
-        self._thread = None
+        self._loop = None
         if self._mode == 'simulated':
             self._clock_publisher = self.create_publisher(ClockMessage, '/clock', 10)
             self.create_subscription(Float64, messages.VOLTAGE_TOPIC, self._on_command,
@@ -98,8 +97,9 @@ class Sim(Node):
         # also warms rclpy's logging (its first call scans every module: tens of ms)
         self.get_logger().info(f'ready: {self._mode} time, {self.settings["rate_hz"]:g} Hz')
         if self._mode == 'realtime':
-            self._thread = threading.Thread(target=self._run, name='sim', daemon=True)
-            self._thread.start()
+            self._loop = RealtimeLoop('sim', lambda: self._period_ns, self._step_realtime,
+                                      self.context, self.settings['thread_priority'],
+                                      self.get_logger().warning)
 
     def _apply(self, values: dict[str, Any]) -> None:
         if self._mode is not None and values['time_mode'] != self._mode:
@@ -122,18 +122,11 @@ class Sim(Node):
         self._offer_tip(mode is not None)
 
     def destroy_node(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=1.0)
+        if self._loop is not None:
+            self._loop.stop()
         super().destroy_node()
 
     # realtime ---------------------------------------------------------------------------
-    def _run(self) -> None:
-        problem = realtime_priority(self.settings['thread_priority'])
-        if problem:
-            self.get_logger().warning(problem)
-        run_periodically(lambda: self._period_ns, self._step_realtime, self._stop, self.context)
-
     def _step_realtime(self) -> None:
         """Each command acts from the instant DDS received it (as a drive would switch on
         arrival); then the state is integrated to the one clock reading it is stamped with."""

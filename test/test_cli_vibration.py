@@ -80,6 +80,8 @@ def test_plot_with_a_mode_writes_a_png(tmp_path, capsys):
     (['--mode-frequency', '30', '--max-residual=-1e-6'], '-1e-06'),
     (['--mode-frequency', '30', '--frequency-tolerance', '1'], '1.0'),
     (['--mode-frequency', '30', '--frequency-tolerance', 'inf'], "'inf'"),
+    (['--mode-frequency', '800'], 'mode_frequency 800 Hz'),
+    (['--mode-frequency', '30', '--frequency-tolerance', '0.99'], 'frequency_tolerance 0.99'),
     (['--mode-frequency', '30', '--duration', '0.15', '--max-torque', '1.27'], '5e-06 m'),
 ])
 def test_bad_mode_input_exits_2_with_one_line(args, named):
