@@ -59,11 +59,11 @@ def cycle(loop_like, names=('open', 'close')):
 class Processes:
     """The three executables as `ros2 run` starts them, plus a client in this process."""
 
-    def __init__(self, domain: int = DOMAIN + 1, planner_args: tuple = ()):
+    def __init__(self, domain: int = DOMAIN + 1, planner_args: tuple = (), sim_args: tuple = ()):
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
         binary = Path(sys.executable).parent
-        self.processes = [subprocess.Popen([str(binary / n), *(planner_args if n == 'planner'
-                                                               else ())],
+        extra = {'planner': planner_args, 'sim': sim_args}
+        self.processes = [subprocess.Popen([str(binary / n), *extra.get(n, ())],
                                            env=env, stdout=subprocess.DEVNULL,
                                            stderr=subprocess.DEVNULL)
                           for n in ('sim', 'controller', 'planner')]
@@ -91,6 +91,9 @@ class Processes:
 
     spin_until = ClosedLoop.spin_until
     run_for = ClosedLoop.run_for
+    call = ClosedLoop.call
+    wait_for_end = ClosedLoop.wait_for_end
+    move = ClosedLoop.move
 
     def close(self):
         self.executor.shutdown()

@@ -130,6 +130,15 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
     return (profile if fits(profile, limits, motor) else None), fastest
 
 
+def slowed_down(profile: Profile, t3: float) -> Profile:
+    """profile run k = t3 / profile.t3 >= 1 times slower (boundaries on the nanosecond grid):
+    velocity falls by k, acceleration by k^2, jerk by k^3, voltage and torque with them, so a
+    profile within limits stays within them."""
+    k = t3 / profile.t3
+    return Profile(profile.theta0, profile.theta3, on_time_grid(profile.t1 * k), profile.theta1,
+                   on_time_grid(profile.t2 * k), profile.cruise_velocity / k, t3)
+
+
 def _unit_accelerations(shape: Shape) -> list:
     """Peak |acceleration| of each phase for a unit move in unit time."""
     return [t * t for t in phase_times(shape, 1.0, UNIT_ACCELERATION, MotorParameters())]

@@ -13,7 +13,7 @@ from typing import Optional
 
 from cover_planner.limits import Limits
 from cover_planner.optimal import fits, limited_optimum, minimum_time, optimal_profile, \
-    shortest_duration
+    shortest_duration, slowed_down
 from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, on_time_grid, paper_profile
 from cover_planner.search import subsection_search
 from cover_planner.motor import MotorParameters
@@ -209,6 +209,14 @@ def _infeasible(request: PlanRequest, limits: Limits, peaks: Optional[Peaks],
                                         Method.PAPER_B if request.method is Method.PAPER_B
                                         else Method.OPTIMAL, request.b, limits, True,
                                         request.motor), limits)
+    if request.method is Method.OPTIMAL and not request.min_time and \
+            fastest.t3 <= request.duration:
+        # the search missed a profile that exists: the shortest one, slowed down, fits
+        slowed = slowed_down(fastest, request.duration)
+        slowed_peaks = slowed.peaks(request.motor)
+        if limits.worst(slowed_peaks)[1] <= 1.0:
+            return PlanResult(PlanStatus.OK, request, slowed, slowed_peaks, None, 0,
+                              time.perf_counter() - started, summary(slowed, slowed_peaks))
     elapsed = time.perf_counter() - started
     name = limits.worst(peaks if peaks is not None else fastest.peaks(request.motor))[0]
     message = (f'infeasible: the {name} limit ({getattr(limits, name):g} {UNITS[name]}) cannot '

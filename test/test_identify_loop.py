@@ -34,6 +34,7 @@ def open_once(planner, sim, folder=None):
         loop.close()
         if bag is not None:
             bag.close()
+    assert report.status is not None, report.response.message
     assert report.status['state'] == 'succeeded', report.status
     return report
 
@@ -63,8 +64,10 @@ def test_the_sims_mode_is_identified_from_its_recording(identified):
 
 def test_planning_for_the_identified_mode_leaves_at_most_5_um(identified):
     found = identified['found']
-    report = open_once(mode_params(found['mode_frequency_hz'], found['mode_damping'],
-                                   found['mode_lever_m']), identified['sim'])
+    # as fast as the limits and the bound allow: a low mode cannot be met in the default 0.2 s
+    planner = {**mode_params(found['mode_frequency_hz'], found['mode_damping'],
+                             found['mode_lever_m']), 'min_time': True}
+    report = open_once(planner, identified['sim'])
     print(f"seed {identified['seed']}, mode {identified['truth']}: measured residual "
           f'{report.residual_vibration * 1e6:.3f} um')
     assert report.residual_vibration <= 5e-6

@@ -200,3 +200,14 @@ def test_limits_too_small_to_compute_are_refused_by_name_not_raised(name):
     result = plan(PlanRequest(0.0, math.radians(120.0), 0.2, limits=Limits(**{name: 1e-300})))
     assert result.status is PlanStatus.INFEASIBLE
     assert f'{name} 1e-300' in result.message
+
+
+def test_a_duration_just_above_the_shortest_feasible_one_is_planned():
+    """A case where the fixed-time search alone missed the feasible region (found by
+    hypothesis in CI): the shortest profile, slowed down, is planned instead of a refusal."""
+    limits = Limits(velocity=3.0, acceleration=50.0, voltage=5.0)
+    refused = plan(PlanRequest(0.0, 3.0, 1.0, limits=limits))
+    assert refused.status is PlanStatus.INFEASIBLE
+    result = plan(PlanRequest(0.0, 3.0, refused.shortest_duration * (1 + 1e-6), limits=limits))
+    assert result.ok, result.message
+    assert limits.worst(result.peaks)[1] <= 1.0
