@@ -179,3 +179,28 @@ def phase_peaks(distance: float, w: float, h: float, sign: float, gain: float,
         acceleration = max(acceleration, abs(s * (a1 + s * (a2 + s * a3))))
     jerk = quadratic_peak(j0, j1, j2)[0]
     return PhasePeaks(velocity, acceleration, jerk, voltage, torque)
+
+
+def taylor_shift(coeffs, shift: float) -> list:
+    """Ascending coefficients of p(x + shift) (synthetic division, exact in real arithmetic)."""
+    out = [float(c) for c in coeffs]
+    for top in range(len(out) - 1, 0, -1):
+        for k in range(top - 1, len(out) - 1):
+            out[k] += shift * out[k + 1]
+    return out
+
+
+def cubic_peak_between(c0: float, c1: float, c2: float, c3: float, lo: float,
+                       hi: float) -> float:
+    """Largest |c0 + c1 x + c2 x^2 + c3 x^3| over lo <= x <= hi: the ends and the roots of
+    the derivative (the stable quadratic pair)."""
+    value = lambda x: abs(c0 + x * (c1 + x * (c2 + x * c3)))  # noqa: E731
+    best = max(value(lo), value(hi))
+    if c3 != 0.0:
+        roots = _quadratic(c1, 2.0 * c2, 3.0 * c3)
+    else:
+        roots = [-c1 / (2.0 * c2)] if c2 != 0.0 else []
+    for x in roots:
+        if lo < x < hi:
+            best = max(best, value(x))
+    return best

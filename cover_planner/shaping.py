@@ -19,6 +19,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from cover_planner.phase import cubic_peak_between, polyval, taylor_shift
 from cover_planner.profile import TIME_RESOLUTION, Profile, on_time_grid
 from cover_planner.trajectory import PointTrajectory
 from cover_planner.vibration import Mode, Spectrum, pole, worst_over_band
@@ -175,6 +176,45 @@ class ShapedMotion:
         spectrum, shaper = base_spectrum(self.base), self.shaper
         zeta, lever = mode.damping, mode.lever
         return lambda f: spectrum.amplitude(f, zeta, lever) * shaper.factor_at(f, zeta)
+
+
+def convolved_value(shaper: Shaper, boundaries: Sequence[float],
+                    pieces: Sequence[Sequence[float]], t: float) -> float:
+    """sum A_i f(t - t_i) of a piecewise polynomial f (ascending coefficients in local time
+    from each boundary, zero outside): the shaped signal at one time."""
+    total = 0.0
+    for time, amplitude in zip(shaper.times, shaper.amplitudes):
+        local = t - time
+        for k, piece in enumerate(pieces):
+            if boundaries[k] <= local <= boundaries[k + 1]:
+                total += amplitude * polyval(piece, local - boundaries[k])
+                break
+    return total
+
+
+def convolved_peak(shaper: Shaper, boundaries: Sequence[float],
+                   pieces: Sequence[Sequence[float]]) -> float:
+    """max |sum A_i f(t - t_i)| of a piecewise cubic f (as convolved_value), exactly.
+
+    Between consecutive shifted boundaries the sum is one cubic in global time: kept as a
+    running sum (a shifted piece added where it starts and taken off where it ends), its
+    peak from the ends and the roots of its derivative.
+    """
+    events = []
+    for time, amplitude in zip(shaper.times, shaper.amplitudes):
+        for k, piece in enumerate(pieces):
+            start = time + boundaries[k]
+            shifted = [amplitude * c for c in taylor_shift(list(piece) + [0.0] * (4 - len(piece)),
+                                                           -start)]
+            events.append((start, shifted))
+            events.append((time + boundaries[k + 1], [-c for c in shifted]))
+    events.sort(key=lambda event: event[0])
+    running, best = [0.0] * 4, 0.0
+    for (start, change), (end, _) in zip(events, events[1:] + [(events[-1][0], None)]):
+        running = [a + b for a, b in zip(running, change)]
+        if end > start:
+            best = max(best, cubic_peak_between(*running, start, end))
+    return best
 
 
 def base_spectrum(profile: Profile) -> Spectrum:

@@ -18,6 +18,7 @@ rebuilds (a quintic Hermite through all breakpoints), computed exactly.
 """
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -28,9 +29,10 @@ import numpy as np
 from cover_planner.limits import Limits
 from cover_planner.motor import MotorParameters
 from cover_planner.optimal import optimal_profile
+from cover_planner.phase import quartic_peak, taylor_shift
 from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, horner, on_time_grid
 from cover_planner.shaping import IDENTITY, Shaper, ShapedMotion, base_spectrum, \
-    points_spectrum, standard_shapers, zv_chain
+    convolved_peak, convolved_value, points_spectrum, standard_shapers, zv_chain
 from cover_planner.trajectory import PointTrajectory, profile_points
 from cover_planner.vibration import Mode, Spectrum, check_tolerance, worst_over_band
 
@@ -314,16 +316,27 @@ def minimum_time(theta0: float, theta3: float, spec: VibrationSpec, limits: Limi
 def fixed_time(theta0: float, theta3: float, duration: float, spec: VibrationSpec,
                limits: Limits, motor: MotorParameters) -> Optional[VibrationPlan]:
     """The candidate of least peak acceleration that lasts duration and meets the limits
-    and the bound, or None. Candidates go in order of peak acceleration; the first that
-    passes wins."""
-    move, found = theta3 - theta0, []
-    for shaper in candidates(spec):
+    and the bound, or None.
+
+    Candidates go best first: keyed by a lower bound on their peak acceleration until
+    they pass the band, then by the exact peak; the first exact key to come out that also
+    meets the limits wins. That is the order of exact peaks without computing a peak for
+    a candidate that fails the band or is beaten before its bound comes up.
+    """
+    move, queue = theta3 - theta0, []
+    for index, shaper in enumerate(candidates(spec)):
         tb = on_time_grid(duration - shaper.length)
         if tb >= 10 * TIME_RESOLUTION:
-            found.append((_peak_acceleration(move, tb, shaper), tb, shaper))
-    for _, tb, shaper in sorted(found, key=lambda item: item[0]):
-        if not _meets_band(move, tb, shaper, spec) or \
-                _sampled_ratio(move, tb, shaper, limits, motor) > 1.0:
+            queue.append((_peak_acceleration_bound(move, tb, shaper), index, False, tb, shaper))
+    heapq.heapify(queue)
+    while queue:
+        _, index, exact, tb, shaper = heapq.heappop(queue)
+        if not exact:
+            if _meets_band(move, tb, shaper, spec):
+                heapq.heappush(queue, (_peak_acceleration(move, tb, shaper), index, True, tb,
+                                       shaper))
+            continue
+        if _sampled_ratio(move, tb, shaper, limits, motor) > 1.0:
             continue
         plan = settle(shaped_optimum(theta0, theta3, tb, shaper), spec, motor)
         if _acceptable(plan, spec, limits):
@@ -335,9 +348,38 @@ def _acceptable(plan: VibrationPlan, spec: VibrationSpec, limits: Limits) -> boo
     return plan.band_residual <= spec.bound and limits.worst(plan.peaks)[1] <= 1.0
 
 
+@lru_cache(maxsize=None)
+def _unit_acceleration() -> tuple[tuple[float, ...], tuple[tuple[float, ...], ...], float]:
+    """The unit optimum's acceleration as pieces for shaping.convolved_peak (boundaries,
+    cubics in local time) and where its acceleration phase peaks (s)."""
+    accel = [float(c) for c in _unit_optimum()[1][1][:4]]
+    # the deceleration phase mirrors it: a(0.5 + v) = -a(0.5 - v)
+    decel = [-c * (-1.0) ** k for k, c in enumerate(taylor_shift(accel, 0.5))]
+    _, where, _ = quartic_peak(*(c * 0.5 ** k for k, c in enumerate(accel) if k > 0), 0.0)
+    return (0.0, 0.5, 1.0), (tuple(accel), tuple(decel)), 0.5 * where
+
+
 def _peak_acceleration(move: float, base_duration: float, shaper: Shaper) -> float:
-    return _sampled_ratio(move, base_duration, shaper, Limits(acceleration=1.0),
-                          MotorParameters())
+    """Exact peak |acceleration| of the shaped optimum (rad/s^2)."""
+    boundaries, pieces, _ = _unit_acceleration()
+    unit = _unit_shaper(shaper, base_duration)
+    return abs(move) / base_duration**2 * convolved_peak(unit, boundaries, pieces)
+
+
+def _peak_acceleration_bound(move: float, base_duration: float, shaper: Shaper) -> float:
+    """A lower bound on _peak_acceleration: the shaped acceleration where the base's peak
+    falls, moved by the shaper's mean delay."""
+    boundaries, pieces, where = _unit_acceleration()
+    unit = _unit_shaper(shaper, base_duration)
+    delay = sum(t * a for t, a in zip(unit.times, unit.amplitudes))
+    return abs(move) / base_duration**2 * abs(convolved_value(unit, boundaries, pieces,
+                                                              where + delay))
+
+
+def _unit_shaper(shaper: Shaper, base_duration: float) -> Shaper:
+    """The shaper in the time of a base lasting 1 s (times / base_duration)."""
+    return Shaper(shaper.name, tuple(t / base_duration for t in shaper.times),
+                  shaper.amplitudes)
 
 
 def band_of(points: PointTrajectory, spec: VibrationSpec) -> tuple[float, float]:
