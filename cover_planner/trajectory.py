@@ -10,10 +10,12 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from cover_planner.motor import MotorParameters
+from cover_planner.phase import peak_of
 from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, horner, peak_abs, \
     polynomial_derivatives, quintic_hermite
 
@@ -63,7 +65,7 @@ class PointTrajectory:
             return Peaks(0.0, 0.0, 0.0, 0.0, 0.0)
         vel, acc, jerk = self._derivatives[1:4]
         stacked = np.stack([vel, acc, jerk, motor.voltage(vel, acc), motor.torque(vel, acc)])
-        return Peaks(*(float(x) for x in peak_abs(stacked, np.diff(self.times))))
+        return Peaks(*_peaks_by_rows(stacked, np.diff(self.times)))
 
     def peak_acceleration(self) -> float:
         """Largest |acceleration| of the interpolated trajectory, from the roots of jerk."""
@@ -101,6 +103,35 @@ class PointTrajectory:
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity and acceleration at times t (see evaluate)."""
         return self.evaluate(t, 0), self.evaluate(t, 1), self.evaluate(t, 2)
+
+
+def _peaks_by_rows(coeffs: np.ndarray, widths: np.ndarray) -> list[float]:
+    """peak_abs of each row of (rows, pieces, degree + 1) coefficients, exactly, with the
+    roots sought only in pieces that may beat the largest end value.
+
+    A polynomial on 0 <= s <= 1 lies within its Bernstein coefficients (convex hull), so a
+    piece whose Bernstein coefficients are all within the best end value cannot hold the
+    peak: most pieces of a trajectory are skipped without solving for a root.
+    """
+    columns = coeffs.shape[-1]
+    normalised = coeffs * widths[:, None] ** np.arange(columns)
+    ends = np.maximum(np.abs(normalised[..., 0]), np.abs(normalised.sum(axis=-1)))
+    best = ends.max(axis=-1)
+    hull = np.abs(normalised @ _bernstein(columns - 1)).max(axis=-1)
+    peaks = []
+    for row, level in enumerate(best.tolist()):
+        for piece in np.flatnonzero(hull[row] > level).tolist():
+            level = max(level, peak_of(normalised[row, piece].tolist()))
+        peaks.append(level)
+    return peaks
+
+
+@lru_cache(maxsize=None)
+def _bernstein(degree: int) -> np.ndarray:
+    """M with (power coefficients) @ M = Bernstein coefficients on [0, 1]:
+    b_j = sum_{k <= j} C(j, k) / C(degree, k) c_k."""
+    return np.array([[math.comb(j, k) / math.comb(degree, k) if k <= j else 0.0
+                      for j in range(degree + 1)] for k in range(degree + 1)])
 
 
 def _problem(times, positions, velocities, accelerations) -> str:
