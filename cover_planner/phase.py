@@ -182,12 +182,13 @@ def phase_peaks(distance: float, w: float, h: float, sign: float, gain: float,
 
 
 def taylor_shift(coeffs, shift: float) -> list:
-    """Ascending coefficients of p(x + shift) (synthetic division, exact in real arithmetic)."""
-    out = [float(c) for c in coeffs]
-    for top in range(len(out) - 1, 0, -1):
-        for k in range(top - 1, len(out) - 1):
-            out[k] += shift * out[k + 1]
-    return out
+    """Ascending coefficients of p(x + shift) from those of p (synthetic division)."""
+    c = [float(x) for x in coeffs]
+    n = len(c)
+    for k in range(n - 1):
+        for i in range(n - 2, k - 1, -1):
+            c[i] += shift * c[i + 1]
+    return c
 
 
 def cubic_peak_between(c0: float, c1: float, c2: float, c3: float, lo: float,

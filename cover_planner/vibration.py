@@ -11,6 +11,8 @@ import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
+from cover_planner.phase import taylor_shift
+
 #: interface.md's defaults
 DEFAULT_DAMPING = 0.02
 DEFAULT_LEVER = 0.3
@@ -68,16 +70,6 @@ def check_tolerance(tolerance: float) -> float:
 # with D_bi = a^(i)(t_b-) - a^(i)(t_b+). Referring the exponent to T keeps every factor <= 1.
 
 
-def _shifted(coefficients: Sequence[float], h: float) -> list[float]:
-    """Taylor coefficients of P(h + u) from those of P(u) (synthetic division)."""
-    c = list(coefficients)
-    n = len(c)
-    for k in range(n - 1):
-        for i in range(n - 2, k - 1, -1):
-            c[i] += h * c[i + 1]
-    return c
-
-
 def _derivatives(taylor: Sequence[float]) -> list[float]:
     """P^(i)(0) = i! c_i."""
     return [c * math.factorial(i) for i, c in enumerate(taylor)]
@@ -108,7 +100,7 @@ class Spectrum:
             piece = [float(c) for c in piece] + [0.0] * (degree - len(piece))
             right = _derivatives(piece)
             jumps.append(tuple(a - b for a, b in zip(left, right)))
-            left = _derivatives(_shifted(piece, breakpoints[k + 1] - breakpoints[k]))
+            left = _derivatives(taylor_shift(piece, breakpoints[k + 1] - breakpoints[k]))
         jumps.append(tuple(left))
         return cls(tuple(breakpoints), tuple(jumps))
 
