@@ -177,7 +177,8 @@ def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: f
     A(f) of a motion (or shaping) lasting span s varies over no less than 1/span Hz:
     samples that close give every local maximum a bracket, which golden-section refines.
     The first sample above `above` is returned at once: the worst is at least that, which
-    is all a caller comparing with `above` needs.
+    is all a caller comparing with `above` needs. refine_steps 0: the largest sample (a
+    lower bound on the worst, and never above the refined result).
     """
     check_tolerance(tolerance)
     low, high = mode.frequency * (1.0 - tolerance), mode.frequency * (1.0 + tolerance)
@@ -197,8 +198,8 @@ def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: f
         left, right = max(k - 1, 0), min(k + 1, count - 1)
         # a sample at least as high as its neighbours brackets a maximum (an end sample
         # may have it between itself and its one neighbour)
-        if values[k] >= values[left] and values[k] >= values[right] and \
-                values[k] >= 0.5 * best:
+        if refine_steps > 0 and values[k] >= values[left] and values[k] >= values[right] \
+                and values[k] >= 0.5 * best:
             value, f = _golden_max(residual, grid[left], grid[right], refine_steps)
             if value > best:
                 best, where = value, f

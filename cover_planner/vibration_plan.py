@@ -171,12 +171,13 @@ def _sampled_ratio(move: float, base_duration: float, shaper: Shaper, limits: Li
     return limits.worst(peaks)[1]
 
 
-def _meets_band(move: float, base_duration: float, shaper: Shaper,
-                spec: VibrationSpec) -> bool:
+def _meets_band(move: float, base_duration: float, shaper: Shaper, spec: VibrationSpec,
+                refine_steps: int = SEARCH_REFINE) -> bool:
     """Whether the shaped optimum's worst A over the band (base x shaper) is within the
-    bound tightened by DESIGN_MARGIN; stops at the first sample above it."""
+    bound tightened by DESIGN_MARGIN; stops at the first sample above it. With
+    refine_steps 0, whether the band's samples are (necessary for the refined check)."""
     level = DESIGN_MARGIN * spec.bound
-    return _band(move, base_duration, shaper, spec, above=level) <= level
+    return _band(move, base_duration, shaper, spec, refine_steps, above=level) <= level
 
 
 def _band(move: float, base_duration: float, shaper: Shaper, spec: VibrationSpec,
@@ -319,9 +320,10 @@ def fixed_time(theta0: float, theta3: float, duration: float, spec: VibrationSpe
     and the bound, or None.
 
     Candidates go best first: keyed by a lower bound on their peak acceleration until
-    they pass the band, then by the exact peak; the first exact key to come out that also
-    meets the limits wins. That is the order of exact peaks without computing a peak for
-    a candidate that fails the band or is beaten before its bound comes up.
+    the band's samples pass, then by the exact peak; the first exact key to come out that
+    also passes the refined band check and the limits wins. That is the order of exact
+    peaks without computing a peak for a candidate that fails the band or is beaten before
+    its bound comes up, nor refining the band of one that is beaten.
     """
     move, queue = theta3 - theta0, []
     for index, shaper in enumerate(candidates(spec)):
@@ -332,11 +334,12 @@ def fixed_time(theta0: float, theta3: float, duration: float, spec: VibrationSpe
     while queue:
         _, index, exact, tb, shaper = heapq.heappop(queue)
         if not exact:
-            if _meets_band(move, tb, shaper, spec):
+            if _meets_band(move, tb, shaper, spec, refine_steps=0):
                 heapq.heappush(queue, (_peak_acceleration(move, tb, shaper), index, True, tb,
                                        shaper))
             continue
-        if _sampled_ratio(move, tb, shaper, limits, motor) > 1.0:
+        if not _meets_band(move, tb, shaper, spec) or \
+                _sampled_ratio(move, tb, shaper, limits, motor) > 1.0:
             continue
         plan = settle(shaped_optimum(theta0, theta3, tb, shaper), spec, motor)
         if _acceptable(plan, spec, limits):
