@@ -22,7 +22,7 @@ import heapq
 import math
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Optional, Union
+from typing import Optional, Sequence, Union
 
 import numpy as np
 
@@ -153,22 +153,38 @@ def _sampled_ratio(move: float, base_duration: float, shaper: Shaper, limits: Li
         return 0.0
     if shaper is IDENTITY:
         return limits.worst(optimal_profile(0.0, move, base_duration).peaks(motor))[1]
-    velocity, acceleration, jerk = _unit_optimum()[1]
-    t = np.linspace(0.0, on_time_grid(base_duration + shaper.length), PEAK_SAMPLES)
-    x = (t[:, None] - np.asarray(shaper.times)[None, :]) / base_duration
-    inside = ((x >= 0.0) & (x <= 1.0)) * np.asarray(shaper.amplitudes)[None, :]
+    return float(_sampled_ratios(move, np.array([base_duration]), (shaper,), limits, motor)[0])
+
+
+def _sampled_ratios(move: float, base_durations: np.ndarray, shapers: Sequence[Shaper],
+                    limits: Limits, motor: MotorParameters) -> np.ndarray:
+    """_sampled_ratio of several shapers with as many impulses (none the identity) at
+    once, each at its base duration."""
+    times = np.array([shaper.times for shaper in shapers])
+    amplitudes = np.array([shaper.amplitudes for shaper in shapers])
+    ends = np.array([on_time_grid(tb + shaper.length)
+                     for tb, shaper in zip(base_durations.tolist(), shapers)])
+    t = np.linspace(0.0, ends, PEAK_SAMPLES, axis=-1)
+    tb = base_durations[:, None, None]
+    x = (t[:, :, None] - times[:, None, :]) / tb
+    inside = ((x >= 0.0) & (x <= 1.0)) * amplitudes[:, None, :]
     # the deceleration phase mirrors the acceleration phase: same velocity and jerk,
     # opposite acceleration
     mirrored = x > 0.5
     local = np.where(mirrored, 1.0 - x, x).clip(0.0, 0.5)
-    scale = move / base_duration
-    vel = (horner(velocity, local) * inside).sum(axis=1) * scale
-    acc = (horner(acceleration, local) * np.where(mirrored, -inside, inside)).sum(axis=1) * \
-        (scale / base_duration)
-    jerk = (horner(jerk, local) * inside).sum(axis=1) * (scale / base_duration**2)
-    peaks = Peaks(*(float(np.abs(v).max()) for v in
-                    (vel, acc, jerk, motor.voltage(vel, acc), motor.torque(vel, acc))))
-    return limits.worst(peaks)[1]
+    scale = (move / base_durations)[:, None]
+    velocity, acceleration, jerk = _unit_optimum()[1]
+    vel = (horner(velocity, local) * inside).sum(axis=-1) * scale
+    acc = (horner(acceleration, local) * np.where(mirrored, -inside, inside)).sum(axis=-1) * \
+        (scale / base_durations[:, None])
+    signals = {'velocity': lambda: vel, 'acceleration': lambda: acc,
+               'voltage': lambda: motor.voltage(vel, acc),
+               'torque': lambda: motor.torque(vel, acc),
+               'jerk': lambda: (horner(jerk, local) * inside).sum(axis=-1) *
+               (scale / base_durations[:, None]**2)}
+    # only the limited signals: an unlimited one cannot change the worst ratio
+    return np.max([np.abs(signals[name]()).max(axis=-1) / bound
+                   for name, bound in limits.items()], axis=0)
 
 
 def _meets_band(move: float, base_duration: float, shaper: Shaper, spec: VibrationSpec,
@@ -195,26 +211,48 @@ def _band(move: float, base_duration: float, shaper: Shaper, spec: VibrationSpec
 
 
 def shortest_base(theta0: float, theta3: float, shaper: Shaper, limits: Limits,
-                   motor: MotorParameters, guess: float) -> float:
+                  motor: MotorParameters, guess: float) -> float:
     """Least Tb (ns grid) at which the shaped motion meets the limits, from samples.
 
     The binding peaks scale nearly as 1/Tb^2, so Tb sqrt(ratio) converges in a few steps.
     """
-    return _shortest_base(theta3 - theta0, shaper, limits, motor, guess)
+    return _shortest_bases(theta3 - theta0, (shaper,), limits, motor, guess)[0]
 
 
-@lru_cache(maxsize=1024)
-def _shortest_base(move: float, shaper: Shaper, limits: Limits, motor: MotorParameters,
-                   guess: float) -> float:
-    """shortest_base, kept per (move, shaper, limits, motor, guess): a pure function, and a
-    planner plans the same few moves (open, close) again and again."""
-    ratio = lambda tb: _sampled_ratio(move, tb, shaper, limits, motor)  # noqa: E731
-    tb = guess
+@lru_cache(maxsize=256)
+def _shortest_bases(move: float, shapers: tuple[Shaper, ...], limits: Limits,
+                    motor: MotorParameters, guess: float) -> tuple[float, ...]:
+    """shortest_base of each shaper, the samples of shapers with as many impulses taken
+    together (one array operation per step for each such group); kept per (move, shapers, limits, motor, guess): a pure
+    function, and a planner plans the same few moves (open, close) again and again."""
+    # shapers of one impulse count share arrays of one shape (none padded)
+    groups: dict[int, list[int]] = {}
+    for k, shaper in enumerate(shapers):
+        groups.setdefault(0 if shaper is IDENTITY else len(shaper.times), []).append(k)
+    bases = [0.0] * len(shapers)
+    for count, rows in groups.items():
+        if count == 0:
+            ratios = lambda tb, subset: np.array([  # noqa: E731
+                _sampled_ratio(move, t, IDENTITY, limits, motor) for t in tb.tolist()])
+        else:
+            ratios = lambda tb, subset, rows=rows: _sampled_ratios(  # noqa: E731
+                move, tb, [shapers[rows[r]] for r in subset], limits, motor)
+        for k, tb in zip(rows, _newton_base(ratios, np.full(len(rows), guess))):
+            bases[k] = tb
+    return tuple(bases)
+
+
+def _newton_base(ratios, tb: np.ndarray) -> list[float]:
+    """Tb sqrt(ratio) NEWTON_STEPS times, then up in 1e-5 steps while a ratio exceeds 1;
+    ratios(tb, rows) gives the ratios of those rows at those base durations."""
+    every = list(range(len(tb)))
     for _ in range(NEWTON_STEPS):
-        tb *= math.sqrt(ratio(tb))
-    while ratio(tb) > 1.0:
-        tb *= 1.0 + 1e-5
-    return on_time_grid(tb)
+        tb = tb * np.sqrt(ratios(tb, every))
+    over = np.flatnonzero(ratios(tb, every) > 1.0)
+    while over.size:
+        tb[over] *= 1.0 + 1e-5
+        over = over[ratios(tb[over], over.tolist()) > 1.0]
+    return [on_time_grid(float(t)) for t in tb]
 
 
 def _rigid_guess(theta0: float, theta3: float, limits: Limits, motor: MotorParameters) -> float:
@@ -292,11 +330,10 @@ def minimum_time(theta0: float, theta3: float, spec: VibrationSpec, limits: Limi
     guess = _rigid_guess(theta0, theta3, limits, motor) if limits else \
         0.5 / spec.mode.frequency
     step = BAND_STEP * 2.0 * math.pi / spec.mode.damped_frequency
-    starts = []
-    for shaper in candidates(spec):
-        base = shortest_base(theta0, theta3, shaper, limits, motor, guess) if limits \
-            else on_time_grid(guess)
-        starts.append((base + shaper.length, base, shaper))
+    shapers = candidates(spec)
+    bases = _shortest_bases(theta3 - theta0, shapers, limits, motor, guess) if limits \
+        else (on_time_grid(guess),) * len(shapers)
+    starts = [(base + shaper.length, base, shaper) for base, shaper in zip(bases, shapers)]
     best: Optional[VibrationPlan] = None
     # first each candidate at its shortest base, then longer bases for those still shorter
     for first, last in ((0, 1), (1, BAND_STEPS)):
