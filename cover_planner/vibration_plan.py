@@ -137,7 +137,9 @@ def _unit_optimum() -> tuple[Spectrum, tuple[np.ndarray, ...]]:
     mirror-image phases), so the search never builds a Profile per candidate base.
     """
     unit = optimal_profile(0.0, 1.0, 1.0)
-    return base_spectrum(unit), tuple(unit.coefficients(k)[0].copy() for k in (1, 2, 3))
+    # trailing zeros dropped: Horner's rule then skips steps that add exactly nothing
+    return base_spectrum(unit), tuple(np.trim_zeros(unit.coefficients(k)[0], 'b')
+                                      for k in (1, 2, 3))
 
 
 def _optimum_spectrum(move: float, base_duration: float) -> Spectrum:
