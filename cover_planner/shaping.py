@@ -15,6 +15,7 @@ from __future__ import annotations
 import cmath
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Callable, Sequence
 
 import numpy as np
@@ -56,8 +57,13 @@ class Shaper:
     def factor_at(self, frequency: float, damping: float) -> float:
         """V for a mode given as plain numbers (Hz, zeta)."""
         s, _ = pole(frequency, damping)
+        return abs(sum([a * cmath.exp(s * delay) for delay, a in self._terms]))
+
+    @cached_property
+    def _terms(self) -> tuple[tuple[float, float], ...]:
+        """(t_i - t_n, A_i): what factor_at() loops over at every frequency."""
         end = self.times[-1]
-        return abs(sum(a * cmath.exp(s * (t - end)) for t, a in zip(self.times, self.amplitudes)))
+        return tuple((t - end, a) for t, a in zip(self.times, self.amplitudes))
 
     def then(self, other: 'Shaper') -> 'Shaper':
         """Convolution of two shapers (impulses at equal times merged)."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 import cmath
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Callable, Sequence
 
 from cover_planner.phase import taylor_shift
@@ -118,14 +119,20 @@ class Spectrum:
     def transform(self, s: complex) -> complex:
         """int_0^T a(t) e^{s (t - T)} dt, exactly."""
         w = -1.0 / s
-        end = self.times[-1]
         total = 0j
-        for t, jump in zip(self.times, self.jumps):
+        for delay, jump in self._terms:
             inner = 0j
-            for d in reversed(jump):
+            for d in jump:
                 inner = inner * w + d
-            total += cmath.exp(s * (t - end)) * inner
+            total += cmath.exp(s * delay) * inner
         return -w * total
+
+    @cached_property
+    def _terms(self) -> tuple[tuple[float, tuple[float, ...]], ...]:
+        """(t_b - T, jumps highest order first) per breakpoint: what transform() loops over
+        at every frequency."""
+        end = self.times[-1]
+        return tuple((t - end, tuple(reversed(jump))) for t, jump in zip(self.times, self.jumps))
 
     def residual(self, mode: Mode) -> float:
         """A = (L / wd) e^{-zeta wn T} |int_0^T a e^{(zeta wn + j wd) t} dt| (m)."""
