@@ -52,6 +52,9 @@ BAND_STEPS = 32
 #: golden-section steps per local maximum while searching (settle() refines fully)
 SEARCH_REFINE = 8
 NEWTON_STEPS = 3
+#: search figures (band, peak acceleration) kept per (move, base, shaper[, spec]): pure
+#: functions, and a planner plans the same few moves (open, close) again and again
+SEARCH_CACHE = 4096
 #: a min-time plan's worst peak / limit at or above this means that limit binds
 BINDING_RATIO = 0.999
 
@@ -198,6 +201,7 @@ def _meets_band(move: float, base_duration: float, shaper: Shaper, spec: Vibrati
     return _band(move, base_duration, shaper, spec, refine_steps, above=level) <= level
 
 
+@lru_cache(maxsize=SEARCH_CACHE)
 def _band(move: float, base_duration: float, shaper: Shaper, spec: VibrationSpec,
           refine_steps: int = SEARCH_REFINE, above: float = math.inf) -> float:
     """Worst A over the band of the shaped optimum as planned (base x shaper)."""
@@ -401,6 +405,7 @@ def _unit_acceleration() -> tuple[tuple[float, ...], tuple[tuple[float, ...], ..
     return (0.0, 0.5, 1.0), (tuple(accel), tuple(decel)), 0.5 * where
 
 
+@lru_cache(maxsize=SEARCH_CACHE)
 def _peak_acceleration(move: float, base_duration: float, shaper: Shaper) -> float:
     """Exact peak |acceleration| of the shaped optimum (rad/s^2)."""
     boundaries, pieces, _ = _unit_acceleration()
@@ -408,6 +413,7 @@ def _peak_acceleration(move: float, base_duration: float, shaper: Shaper) -> flo
     return abs(move) / base_duration**2 * convolved_peak(unit, boundaries, pieces)
 
 
+@lru_cache(maxsize=SEARCH_CACHE)
 def _peak_acceleration_bound(move: float, base_duration: float, shaper: Shaper) -> float:
     """A lower bound on _peak_acceleration: the shaped acceleration where the base's peak
     falls, moved by the shaper's mean delay."""
