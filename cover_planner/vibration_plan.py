@@ -276,10 +276,17 @@ def settle(motion: Motion, spec: VibrationSpec, motor: MotorParameters) -> Vibra
     else:
         # the points rebuild the motion exactly, so their A(f) is base x shaper: that
         # (a few exponentials per frequency) finds the worst frequency, the points give A
-        where = motion.band_residual(spec.mode, spec.tolerance)[1]
+        where = _worst_frequency(motion, spec)
         band = spectrum.amplitude(where, spec.mode.damping, spec.mode.lever)
     return VibrationPlan(motion, points, points.peaks(motor), spectrum.residual(spec.mode),
                          band)
+
+
+@lru_cache(maxsize=SEARCH_CACHE)
+def _worst_frequency(motion: ShapedMotion, spec: VibrationSpec) -> float:
+    """Where over the band a shaped motion's A (base x shaper) is largest (Hz): a pure
+    function of the motion and the band, kept like the search figures."""
+    return motion.band_residual(spec.mode, spec.tolerance)[1]
 
 
 def _settle_within(motion: Motion, spec: VibrationSpec, limits: Limits,
