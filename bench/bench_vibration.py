@@ -109,20 +109,26 @@ def timing(repeat: int) -> None:
             80.0 / 30.0)),
         'min time, rigid (no mode)': PlanRequest(0.0, MOVE, min_time=True),
         'min time, mode 30 Hz +-10 %': PlanRequest(0.0, MOVE, min_time=True, mode=mode),
+        # nothing kept from an earlier plan helps: the cost of a duration never planned
+        'fixed time, new duration each, 30 Hz': lambda k: PlanRequest(
+            0.0, MOVE, 0.25 + 1e-4 * k, mode=mode),
     }
     print(f'\nPlanning time over {repeat} runs per case (shared 2-core machine: noisy); '
           f'"first" is the first plan of the case, before the caches per mode, band, move '
-          f'and limits (vibration_plan.candidates, shortest_base) hold it')
+          f'and limits (vibration_plan.candidates, shortest_base) and per candidate (band, '
+          f'peak acceleration, worst frequency) hold it; the last case plans a new duration '
+          f'every time, so only the caches per mode and band help it')
     print(f'  {"case":<40} {"first / ms":>11} {"median / ms":>12} {"min / ms":>9} '
           f'{"max / ms":>9}')
-    for name, request in cases.items():
+    for name, case in cases.items():
+        request = case if callable(case) else lambda k, fixed=case: fixed
         started = time.perf_counter()
-        plan(request)
+        plan(request(0))
         first = (time.perf_counter() - started) * 1e3
         samples = []
-        for _ in range(repeat):
+        for k in range(1, repeat + 1):
             started = time.perf_counter()
-            plan(request)
+            plan(request(k))
             samples.append(time.perf_counter() - started)
         samples = np.array(samples) * 1e3
         print(f'  {name:<40} {first:>11.2f} {np.median(samples):>12.2f} {samples.min():>9.2f} '
