@@ -229,8 +229,9 @@ def shortest_base(theta0: float, theta3: float, shaper: Shaper, limits: Limits,
 def _shortest_bases(move: float, shapers: tuple[Shaper, ...], limits: Limits,
                     motor: MotorParameters, guess: float) -> tuple[float, ...]:
     """shortest_base of each shaper, the samples of shapers with as many impulses taken
-    together (one array operation per step for each such group); kept per (move, shapers, limits, motor, guess): a pure
-    function, and a planner plans the same few moves (open, close) again and again."""
+    together (one array operation per step for each such group); kept per (move, shapers,
+    limits, motor, guess): a pure function, and a planner plans the same few moves (open,
+    close) again and again."""
     # shapers of one impulse count share arrays of one shape (none padded)
     groups: dict[int, list[int]] = {}
     for k, shaper in enumerate(shapers):
