@@ -179,13 +179,15 @@ def _sampled_ratios(move: float, base_durations: np.ndarray, shapers: Sequence[S
     local = np.where(mirrored, 1.0 - x, x).clip(0.0, 0.5)
     scale = (move / base_durations)[:, None]
     velocity, acceleration, jerk = _unit_optimum()[1]
-    vel = (horner(velocity, local) * inside).sum(axis=-1) * scale
-    acc = (horner(acceleration, local) * np.where(mirrored, -inside, inside)).sum(axis=-1) * \
+    # weighted sums over the impulses (einsum: no product array, no strided reduction)
+    shaped = lambda values, weights: np.einsum('mki,mki->mk', values, weights)  # noqa: E731
+    vel = shaped(horner(velocity, local), inside) * scale
+    acc = shaped(horner(acceleration, local), np.where(mirrored, -inside, inside)) * \
         (scale / base_durations[:, None])
     signals = {'velocity': lambda: vel, 'acceleration': lambda: acc,
                'voltage': lambda: motor.voltage(vel, acc),
                'torque': lambda: motor.torque(vel, acc),
-               'jerk': lambda: (horner(jerk, local) * inside).sum(axis=-1) *
+               'jerk': lambda: shaped(horner(jerk, local), inside) *
                (scale / base_durations[:, None]**2)}
     # only the limited signals: an unlimited one cannot change the worst ratio
     return np.max([np.abs(signals[name]()).max(axis=-1) / bound
