@@ -216,7 +216,8 @@ def convolved_peak(shaper: Shaper, boundaries: Sequence[float],
             events.append((time + boundaries[k + 1], [-c for c in shifted]))
     events.sort(key=lambda event: event[0])
     running, best = [0.0] * 4, 0.0
-    for (start, change), (end, _) in zip(events, events[1:] + [(events[-1][0], None)]):
+    # the last event only takes the last piece off: nothing follows it
+    for (start, change), (end, _) in zip(events, events[1:]):
         running = [a + b for a, b in zip(running, change)]
         if end > start:
             best = max(best, cubic_peak_between(*running, start, end))
