@@ -9,7 +9,10 @@ from __future__ import annotations
 import cmath
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Callable, Sequence
+
+from cover_planner.phase import taylor_shift
 
 #: interface.md's defaults
 DEFAULT_DAMPING = 0.02
@@ -68,16 +71,6 @@ def check_tolerance(tolerance: float) -> float:
 # with D_bi = a^(i)(t_b-) - a^(i)(t_b+). Referring the exponent to T keeps every factor <= 1.
 
 
-def _shifted(coefficients: Sequence[float], h: float) -> list[float]:
-    """Taylor coefficients of P(h + u) from those of P(u) (synthetic division)."""
-    c = list(coefficients)
-    n = len(c)
-    for k in range(n - 1):
-        for i in range(n - 2, k - 1, -1):
-            c[i] += h * c[i + 1]
-    return c
-
-
 def _derivatives(taylor: Sequence[float]) -> list[float]:
     """P^(i)(0) = i! c_i."""
     return [c * math.factorial(i) for i, c in enumerate(taylor)]
@@ -108,7 +101,7 @@ class Spectrum:
             piece = [float(c) for c in piece] + [0.0] * (degree - len(piece))
             right = _derivatives(piece)
             jumps.append(tuple(a - b for a, b in zip(left, right)))
-            left = _derivatives(_shifted(piece, breakpoints[k + 1] - breakpoints[k]))
+            left = _derivatives(taylor_shift(piece, breakpoints[k + 1] - breakpoints[k]))
         jumps.append(tuple(left))
         return cls(tuple(breakpoints), tuple(jumps))
 
@@ -126,14 +119,20 @@ class Spectrum:
     def transform(self, s: complex) -> complex:
         """int_0^T a(t) e^{s (t - T)} dt, exactly."""
         w = -1.0 / s
-        end = self.times[-1]
         total = 0j
-        for t, jump in zip(self.times, self.jumps):
+        for delay, jump in self._terms:
             inner = 0j
-            for d in reversed(jump):
+            for d in jump:
                 inner = inner * w + d
-            total += cmath.exp(s * (t - end)) * inner
+            total += cmath.exp(s * delay) * inner
         return -w * total
+
+    @cached_property
+    def _terms(self) -> tuple[tuple[float, tuple[float, ...]], ...]:
+        """(t_b - T, jumps highest order first) per breakpoint: what transform() loops over
+        at every frequency."""
+        end = self.times[-1]
+        return tuple((t - end, tuple(reversed(jump))) for t, jump in zip(self.times, self.jumps))
 
     def residual(self, mode: Mode) -> float:
         """A = (L / wd) e^{-zeta wn T} |int_0^T a e^{(zeta wn + j wd) t} dt| (m)."""
@@ -185,7 +184,8 @@ def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: f
     A(f) of a motion (or shaping) lasting span s varies over no less than 1/span Hz:
     samples that close give every local maximum a bracket, which golden-section refines.
     The first sample above `above` is returned at once: the worst is at least that, which
-    is all a caller comparing with `above` needs.
+    is all a caller comparing with `above` needs. refine_steps 0: the largest sample (a
+    lower bound on the worst, and never above the refined result).
     """
     check_tolerance(tolerance)
     low, high = mode.frequency * (1.0 - tolerance), mode.frequency * (1.0 + tolerance)
@@ -205,8 +205,8 @@ def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: f
         left, right = max(k - 1, 0), min(k + 1, count - 1)
         # a sample at least as high as its neighbours brackets a maximum (an end sample
         # may have it between itself and its one neighbour)
-        if values[k] >= values[left] and values[k] >= values[right] and \
-                values[k] >= 0.5 * best:
+        if refine_steps > 0 and values[k] >= values[left] and values[k] >= values[right] \
+                and values[k] >= 0.5 * best:
             value, f = _golden_max(residual, grid[left], grid[right], refine_steps)
             if value > best:
                 best, where = value, f

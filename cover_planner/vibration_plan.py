@@ -18,19 +18,21 @@ rebuilds (a quintic Hermite through all breakpoints), computed exactly.
 """
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Optional, Union
+from typing import Optional, Sequence, Union
 
 import numpy as np
 
 from cover_planner.limits import Limits
 from cover_planner.motor import MotorParameters
 from cover_planner.optimal import optimal_profile
+from cover_planner.phase import quartic_peak, taylor_shift
 from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, horner, on_time_grid
 from cover_planner.shaping import IDENTITY, Shaper, ShapedMotion, base_spectrum, \
-    points_spectrum, standard_shapers, zv_chain
+    convolved_peak, convolved_value, points_spectrum, standard_shapers, zv_chain
 from cover_planner.trajectory import PointTrajectory, profile_points
 from cover_planner.vibration import Mode, Spectrum, check_tolerance, worst_over_band
 
@@ -50,6 +52,9 @@ BAND_STEPS = 32
 #: golden-section steps per local maximum while searching (settle() refines fully)
 SEARCH_REFINE = 8
 NEWTON_STEPS = 3
+#: search figures (band, peak acceleration) kept per (move, base, shaper[, spec]): pure
+#: functions, and a planner plans the same few moves (open, close) again and again
+SEARCH_CACHE = 4096
 #: a min-time plan's worst peak / limit at or above this means that limit binds
 BINDING_RATIO = 0.999
 
@@ -135,7 +140,9 @@ def _unit_optimum() -> tuple[Spectrum, tuple[np.ndarray, ...]]:
     mirror-image phases), so the search never builds a Profile per candidate base.
     """
     unit = optimal_profile(0.0, 1.0, 1.0)
-    return base_spectrum(unit), tuple(unit.coefficients(k)[0].copy() for k in (1, 2, 3))
+    # trailing zeros dropped: Horner's rule then skips steps that add exactly nothing
+    return base_spectrum(unit), tuple(np.trim_zeros(unit.coefficients(k)[0], 'b')
+                                      for k in (1, 2, 3))
 
 
 def _optimum_spectrum(move: float, base_duration: float) -> Spectrum:
@@ -151,32 +158,52 @@ def _sampled_ratio(move: float, base_duration: float, shaper: Shaper, limits: Li
         return 0.0
     if shaper is IDENTITY:
         return limits.worst(optimal_profile(0.0, move, base_duration).peaks(motor))[1]
-    velocity, acceleration, jerk = _unit_optimum()[1]
-    t = np.linspace(0.0, on_time_grid(base_duration + shaper.length), PEAK_SAMPLES)
-    x = (t[:, None] - np.asarray(shaper.times)[None, :]) / base_duration
-    inside = ((x >= 0.0) & (x <= 1.0)) * np.asarray(shaper.amplitudes)[None, :]
+    return float(_sampled_ratios(move, np.array([base_duration]), (shaper,), limits, motor)[0])
+
+
+def _sampled_ratios(move: float, base_durations: np.ndarray, shapers: Sequence[Shaper],
+                    limits: Limits, motor: MotorParameters) -> np.ndarray:
+    """_sampled_ratio of several shapers with as many impulses (none the identity) at
+    once, each at its base duration."""
+    times = np.array([shaper.times for shaper in shapers])
+    amplitudes = np.array([shaper.amplitudes for shaper in shapers])
+    ends = np.array([on_time_grid(tb + shaper.length)
+                     for tb, shaper in zip(base_durations.tolist(), shapers)])
+    t = np.linspace(0.0, ends, PEAK_SAMPLES, axis=-1)
+    tb = base_durations[:, None, None]
+    x = (t[:, :, None] - times[:, None, :]) / tb
+    inside = ((x >= 0.0) & (x <= 1.0)) * amplitudes[:, None, :]
     # the deceleration phase mirrors the acceleration phase: same velocity and jerk,
     # opposite acceleration
     mirrored = x > 0.5
     local = np.where(mirrored, 1.0 - x, x).clip(0.0, 0.5)
-    scale = move / base_duration
-    vel = (horner(velocity, local) * inside).sum(axis=1) * scale
-    acc = (horner(acceleration, local) * np.where(mirrored, -inside, inside)).sum(axis=1) * \
-        (scale / base_duration)
-    jerk = (horner(jerk, local) * inside).sum(axis=1) * (scale / base_duration**2)
-    peaks = Peaks(*(float(np.abs(v).max()) for v in
-                    (vel, acc, jerk, motor.voltage(vel, acc), motor.torque(vel, acc))))
-    return limits.worst(peaks)[1]
+    scale = (move / base_durations)[:, None]
+    velocity, acceleration, jerk = _unit_optimum()[1]
+    # weighted sums over the impulses (einsum: no product array, no strided reduction)
+    shaped = lambda values, weights: np.einsum('mki,mki->mk', values, weights)  # noqa: E731
+    vel = shaped(horner(velocity, local), inside) * scale
+    acc = shaped(horner(acceleration, local), np.where(mirrored, -inside, inside)) * \
+        (scale / base_durations[:, None])
+    signals = {'velocity': lambda: vel, 'acceleration': lambda: acc,
+               'voltage': lambda: motor.voltage(vel, acc),
+               'torque': lambda: motor.torque(vel, acc),
+               'jerk': lambda: shaped(horner(jerk, local), inside) *
+               (scale / base_durations[:, None]**2)}
+    # only the limited signals: an unlimited one cannot change the worst ratio
+    return np.max([np.abs(signals[name]()).max(axis=-1) / bound
+                   for name, bound in limits.items()], axis=0)
 
 
-def _meets_band(move: float, base_duration: float, shaper: Shaper,
-                spec: VibrationSpec) -> bool:
+def _meets_band(move: float, base_duration: float, shaper: Shaper, spec: VibrationSpec,
+                refine_steps: int = SEARCH_REFINE) -> bool:
     """Whether the shaped optimum's worst A over the band (base x shaper) is within the
-    bound tightened by DESIGN_MARGIN; stops at the first sample above it."""
+    bound tightened by DESIGN_MARGIN; stops at the first sample above it. With
+    refine_steps 0, whether the band's samples are (necessary for the refined check)."""
     level = DESIGN_MARGIN * spec.bound
-    return _band(move, base_duration, shaper, spec, above=level) <= level
+    return _band(move, base_duration, shaper, spec, refine_steps, above=level) <= level
 
 
+@lru_cache(maxsize=SEARCH_CACHE)
 def _band(move: float, base_duration: float, shaper: Shaper, spec: VibrationSpec,
           refine_steps: int = SEARCH_REFINE, above: float = math.inf) -> float:
     """Worst A over the band of the shaped optimum as planned (base x shaper)."""
@@ -192,26 +219,49 @@ def _band(move: float, base_duration: float, shaper: Shaper, spec: VibrationSpec
 
 
 def shortest_base(theta0: float, theta3: float, shaper: Shaper, limits: Limits,
-                   motor: MotorParameters, guess: float) -> float:
+                  motor: MotorParameters, guess: float) -> float:
     """Least Tb (ns grid) at which the shaped motion meets the limits, from samples.
 
     The binding peaks scale nearly as 1/Tb^2, so Tb sqrt(ratio) converges in a few steps.
     """
-    return _shortest_base(theta3 - theta0, shaper, limits, motor, guess)
+    return _shortest_bases(theta3 - theta0, (shaper,), limits, motor, guess)[0]
 
 
-@lru_cache(maxsize=1024)
-def _shortest_base(move: float, shaper: Shaper, limits: Limits, motor: MotorParameters,
-                   guess: float) -> float:
-    """shortest_base, kept per (move, shaper, limits, motor, guess): a pure function, and a
-    planner plans the same few moves (open, close) again and again."""
-    ratio = lambda tb: _sampled_ratio(move, tb, shaper, limits, motor)  # noqa: E731
-    tb = guess
+@lru_cache(maxsize=256)
+def _shortest_bases(move: float, shapers: tuple[Shaper, ...], limits: Limits,
+                    motor: MotorParameters, guess: float) -> tuple[float, ...]:
+    """shortest_base of each shaper, the samples of shapers with as many impulses taken
+    together (one array operation per step for each such group); kept per (move, shapers,
+    limits, motor, guess): a pure function, and a planner plans the same few moves (open,
+    close) again and again."""
+    # shapers of one impulse count share arrays of one shape (none padded)
+    groups: dict[int, list[int]] = {}
+    for k, shaper in enumerate(shapers):
+        groups.setdefault(0 if shaper is IDENTITY else len(shaper.times), []).append(k)
+    bases = [0.0] * len(shapers)
+    for count, rows in groups.items():
+        if count == 0:
+            ratios = lambda tb, subset: np.array([  # noqa: E731
+                _sampled_ratio(move, t, IDENTITY, limits, motor) for t in tb.tolist()])
+        else:
+            ratios = lambda tb, subset, rows=rows: _sampled_ratios(  # noqa: E731
+                move, tb, [shapers[rows[r]] for r in subset], limits, motor)
+        for k, tb in zip(rows, _newton_base(ratios, np.full(len(rows), guess))):
+            bases[k] = tb
+    return tuple(bases)
+
+
+def _newton_base(ratios, tb: np.ndarray) -> list[float]:
+    """Tb sqrt(ratio) NEWTON_STEPS times, then up in 1e-5 steps while a ratio exceeds 1;
+    ratios(tb, rows) gives the ratios of those rows at those base durations."""
+    every = list(range(len(tb)))
     for _ in range(NEWTON_STEPS):
-        tb *= math.sqrt(ratio(tb))
-    while ratio(tb) > 1.0:
-        tb *= 1.0 + 1e-5
-    return on_time_grid(tb)
+        tb = tb * np.sqrt(ratios(tb, every))
+    over = np.flatnonzero(ratios(tb, every) > 1.0)
+    while over.size:
+        tb[over] *= 1.0 + 1e-5
+        over = over[ratios(tb[over], over.tolist()) > 1.0]
+    return [on_time_grid(float(t)) for t in tb]
 
 
 def _rigid_guess(theta0: float, theta3: float, limits: Limits, motor: MotorParameters) -> float:
@@ -229,10 +279,17 @@ def settle(motion: Motion, spec: VibrationSpec, motor: MotorParameters) -> Vibra
     else:
         # the points rebuild the motion exactly, so their A(f) is base x shaper: that
         # (a few exponentials per frequency) finds the worst frequency, the points give A
-        where = motion.band_residual(spec.mode, spec.tolerance)[1]
+        where = _worst_frequency(motion, spec)
         band = spectrum.amplitude(where, spec.mode.damping, spec.mode.lever)
     return VibrationPlan(motion, points, points.peaks(motor), spectrum.residual(spec.mode),
                          band)
+
+
+@lru_cache(maxsize=SEARCH_CACHE)
+def _worst_frequency(motion: ShapedMotion, spec: VibrationSpec) -> float:
+    """Where over the band a shaped motion's A (base x shaper) is largest (Hz): a pure
+    function of the motion and the band, kept like the search figures."""
+    return motion.band_residual(spec.mode, spec.tolerance)[1]
 
 
 def _settle_within(motion: Motion, spec: VibrationSpec, limits: Limits,
@@ -289,11 +346,10 @@ def minimum_time(theta0: float, theta3: float, spec: VibrationSpec, limits: Limi
     guess = _rigid_guess(theta0, theta3, limits, motor) if limits else \
         0.5 / spec.mode.frequency
     step = BAND_STEP * 2.0 * math.pi / spec.mode.damped_frequency
-    starts = []
-    for shaper in candidates(spec):
-        base = shortest_base(theta0, theta3, shaper, limits, motor, guess) if limits \
-            else on_time_grid(guess)
-        starts.append((base + shaper.length, base, shaper))
+    shapers = candidates(spec)
+    bases = _shortest_bases(theta3 - theta0, shapers, limits, motor, guess) if limits \
+        else (on_time_grid(guess),) * len(shapers)
+    starts = [(base + shaper.length, base, shaper) for base, shaper in zip(bases, shapers)]
     best: Optional[VibrationPlan] = None
     # first each candidate at its shortest base, then longer bases for those still shorter
     for first, last in ((0, 1), (1, BAND_STEPS)):
@@ -314,14 +370,27 @@ def minimum_time(theta0: float, theta3: float, spec: VibrationSpec, limits: Limi
 def fixed_time(theta0: float, theta3: float, duration: float, spec: VibrationSpec,
                limits: Limits, motor: MotorParameters) -> Optional[VibrationPlan]:
     """The candidate of least peak acceleration that lasts duration and meets the limits
-    and the bound, or None. Candidates go in order of peak acceleration; the first that
-    passes wins."""
-    move, found = theta3 - theta0, []
-    for shaper in candidates(spec):
+    and the bound, or None.
+
+    Candidates go best first: keyed by a lower bound on their peak acceleration until
+    the band's samples pass, then by the exact peak; the first exact key to come out that
+    also passes the refined band check and the limits wins. That is the order of exact
+    peaks without computing a peak for a candidate that fails the band or is beaten before
+    its bound comes up, nor refining the band of one that is beaten.
+    """
+    move, queue = theta3 - theta0, []
+    for index, shaper in enumerate(candidates(spec)):
         tb = on_time_grid(duration - shaper.length)
         if tb >= 10 * TIME_RESOLUTION:
-            found.append((_peak_acceleration(move, tb, shaper), tb, shaper))
-    for _, tb, shaper in sorted(found, key=lambda item: item[0]):
+            queue.append((_peak_acceleration_bound(move, tb, shaper), index, False, tb, shaper))
+    heapq.heapify(queue)
+    while queue:
+        _, index, exact, tb, shaper = heapq.heappop(queue)
+        if not exact:
+            if _meets_band(move, tb, shaper, spec, refine_steps=0):
+                heapq.heappush(queue, (_peak_acceleration(move, tb, shaper), index, True, tb,
+                                       shaper))
+            continue
         if not _meets_band(move, tb, shaper, spec) or \
                 _sampled_ratio(move, tb, shaper, limits, motor) > 1.0:
             continue
@@ -335,9 +404,40 @@ def _acceptable(plan: VibrationPlan, spec: VibrationSpec, limits: Limits) -> boo
     return plan.band_residual <= spec.bound and limits.worst(plan.peaks)[1] <= 1.0
 
 
+@lru_cache(maxsize=None)
+def _unit_acceleration() -> tuple[tuple[float, ...], tuple[tuple[float, ...], ...], float]:
+    """The unit optimum's acceleration as pieces for shaping.convolved_peak (boundaries,
+    cubics in local time) and where its acceleration phase peaks (s)."""
+    accel = [float(c) for c in _unit_optimum()[1][1][:4]]
+    # the deceleration phase mirrors it: a(0.5 + v) = -a(0.5 - v)
+    decel = [-c * (-1.0) ** k for k, c in enumerate(taylor_shift(accel, 0.5))]
+    _, where, _ = quartic_peak(*(c * 0.5 ** k for k, c in enumerate(accel) if k > 0), 0.0)
+    return (0.0, 0.5, 1.0), (tuple(accel), tuple(decel)), 0.5 * where
+
+
+@lru_cache(maxsize=SEARCH_CACHE)
 def _peak_acceleration(move: float, base_duration: float, shaper: Shaper) -> float:
-    return _sampled_ratio(move, base_duration, shaper, Limits(acceleration=1.0),
-                          MotorParameters())
+    """Exact peak |acceleration| of the shaped optimum (rad/s^2)."""
+    boundaries, pieces, _ = _unit_acceleration()
+    unit = _unit_shaper(shaper, base_duration)
+    return abs(move) / base_duration**2 * convolved_peak(unit, boundaries, pieces)
+
+
+@lru_cache(maxsize=SEARCH_CACHE)
+def _peak_acceleration_bound(move: float, base_duration: float, shaper: Shaper) -> float:
+    """A lower bound on _peak_acceleration: the shaped acceleration where the base's peak
+    falls, moved by the shaper's mean delay."""
+    boundaries, pieces, where = _unit_acceleration()
+    unit = _unit_shaper(shaper, base_duration)
+    delay = sum(t * a for t, a in zip(unit.times, unit.amplitudes))
+    return abs(move) / base_duration**2 * abs(convolved_value(unit, boundaries, pieces,
+                                                              where + delay))
+
+
+def _unit_shaper(shaper: Shaper, base_duration: float) -> Shaper:
+    """The shaper in the time of a base lasting 1 s (times / base_duration)."""
+    return Shaper(shaper.name, tuple(t / base_duration for t in shaper.times),
+                  shaper.amplitudes)
 
 
 def band_of(points: PointTrajectory, spec: VibrationSpec) -> tuple[float, float]:
