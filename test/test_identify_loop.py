@@ -67,7 +67,9 @@ def test_planning_for_the_identified_mode_leaves_at_most_5_um(identified):
     # as fast as the limits and the bound allow: a low mode cannot be met in the default 0.2 s
     planner = {**mode_params(found['mode_frequency_hz'], found['mode_damping'],
                              found['mode_lever_m']), 'min_time': True}
-    report = open_once(planner, identified['sim'])
+    # the plan is judged on the true cover without sensor noise: fed back through the PID,
+    # 1e-5 rad of position noise alone excites a light, long cover by several um (README)
+    report = open_once(planner, {**identified['sim'], 'position_noise': 0.0})
     print(f"seed {identified['seed']}, mode {identified['truth']}: measured residual "
           f'{report.residual_vibration * 1e6:.3f} um')
     assert report.residual_vibration <= 5e-6
