@@ -367,11 +367,15 @@ def consecutive_moves(deployment: Deployment, count: int) -> list[Move]:
     return [deployment.move() for _ in range(count)]
 
 
-def bystander_kills(deployment: Deployment, count: int) -> list[Move]:
-    """Each time a new bystander, SIGKILLed mid-motion."""
+def bystander_kills(deployment: Deployment, count: int,
+                    join_grace: float = DISCOVERY_GRACE) -> list[Move]:
+    """Each time a new bystander, SIGKILLed mid-motion; the move starts join_grace s after the
+    bystander receives (a move started at once after a join failed 2 times in about 20 here:
+    the README's open problem, not what this scenario measures)."""
     moves = []
     for _ in range(count):
         bystander = deployment.bystander()
+        time.sleep(join_grace)
         moves.append(deployment.move(during=lambda: bystander.signal(signal.SIGKILL)))
         _kill(bystander)
     return moves
