@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from cover_planner.limits import Limits
-from cover_planner.plan import Method, PlanRequest, plan
+from cover_planner.plan import PlanRequest, plan
 from cover_planner.profile import paper_profile
 from cover_planner.optimal import optimal_profile
 from cover_planner.shaping import ShapedMotion, standard_shapers

@@ -177,7 +177,7 @@ MOTOR_LIMITS = {'voltage': lambda m: (1.0 / m.gain, m.time_constant / m.gain),
 
 def shape_of(profile: Profile) -> Shape:
     """The shape of a profile of the family (its inverse of Shape.profile)."""
-    move, t3, v = profile.theta3 - profile.theta0, profile.t3, profile.cruise_velocity
+    t3, v = profile.t3, profile.cruise_velocity
     decel = t3 - profile.t2
     return Shape(profile.t1 / t3, decel / t3, (profile.theta1 - profile.theta0) / (v * profile.t1),
                  (profile.theta3 - profile.theta2) / (v * decel))
