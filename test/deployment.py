@@ -406,7 +406,9 @@ def interrupts(deployment: Deployment) -> list[NodeExit]:
 
 def feedback_burst(deployment: Deployment, hold: float) -> tuple[Move, Optional[dict]]:
     """A move during which the relay holds joint_states for `hold` s, then releases the
-    burst; the move and the relay's `released` event (time, count)."""
+    burst; the move and the relay's `released` event (time, count). The move starts
+    DISCOVERY_GRACE after the call, as bystander_kills does after a join (README)."""
+    time.sleep(DISCOVERY_GRACE)
     move = deployment.move(during=lambda: deployment.hold_feedback(hold), delay=HOLD_DELAY,
                            settle=hold + SETTLE)
     if move.action_time is not None:
