@@ -34,6 +34,7 @@ FEEDBACK_HOLD_S = 0.5      # item 3: feedback held this long, then released as a
 MAX_VOLTAGE_V = 16.0
 IN_FLIGHT_S = 0.005        # commands sent just before an abort may arrive after its status
 BURST_MIN_SAMPLES = 10     # the relay must have held (and then released) at least this many
+BURST_TRIES = 3            # scenarios tried until one is still moving when the hold starts
 MOVES, BYSTANDER_KILLS, SIM_KILLS, CPU_SECONDS = 10, 5, 3, 3.0
 DOMAIN, SIGINT_DOMAIN, BURST_DOMAIN = 141, 142, 143
 
@@ -122,11 +123,19 @@ def test_feedback_held_then_burst_aborts_with_0_v_and_no_command_from_old_sample
     """Item 3: joint_states delivery stops for FEEDBACK_HOLD_S mid-motion and the held
     samples then arrive at once: the move aborts on stale feedback, the voltage goes to 0
     and stays there through the burst, and no command before the abort is extreme."""
+    attempts = []
     with Deployment(BURST_DOMAIN, tmp_path, relay=True) as deployment:
         deployment.start()
-        move, released = feedback_burst(deployment, FEEDBACK_HOLD_S)
+        # the precondition is a move still running when the hold starts: one that ended
+        # before it (the relay is a plain Python process between sim and controller, and can
+        # itself be late) is reported and the scenario tried again, at most BURST_TRIES times
+        while len(attempts) < BURST_TRIES:
+            move, released = feedback_burst(deployment, FEEDBACK_HOLD_S)
+            attempts.append(move)
+            if move.moving_at_action:
+                break
     report(f'feedback held {FEEDBACK_HOLD_S} s {HOLD_DELAY} s into the move, then burst',
-           [move])
+           attempts)
     print(f'burst: {released}')
     assert move.moving_at_action, f'not moving at the hold: {move.line()} {move.data["states"]}'
     assert released and released['count'] >= BURST_MIN_SAMPLES, 'the relay held no burst'
