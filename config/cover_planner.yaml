@@ -37,7 +37,7 @@ controller:
     motor_gain: 1.70
     motor_time_constant: 0.0184
     predict_feedback: true
-    feedback_timeout: 0.02
+    feedback_timeout: 0.03
     path_tolerance: 0.1
     goal_tolerance: 0.00017
     goal_time: 0.5

@@ -42,7 +42,9 @@ class ControlSettings:
     feedforward: bool = True
     derivative: str = 'velocity'  # velocity error (robust to jitter) or eq. 29's difference
     predict_feedback: bool = True
-    feedback_timeout: float = 0.02
+    # 30 ms: delivery gaps of 20-30 ms occur across processes on a loaded 2-core machine,
+    # and a dead drive is still noticed well within 50 ms
+    feedback_timeout: float = 0.03
     path_tolerance: float = 0.1
     goal_tolerance: float = 1.7e-4
     goal_time: float = 0.5
@@ -62,6 +64,11 @@ class ControlSettings:
     @property
     def period(self) -> float:
         return 1.0 / self.rate_hz
+
+    @property
+    def feedback_timeout_ns(self) -> int:
+        """feedback_timeout in whole ns: ages are compared exactly, as integers."""
+        return round(self.feedback_timeout * 1e9)
 
 
 @dataclass
@@ -143,7 +150,7 @@ class ControlLaw:
         if self.state == MOVING:
             raise ValueError('a motion is running: wait for it to end')
         age = (now - self.feedback_sample.stamp) * NS
-        if age > self.settings.feedback_timeout:
+        if now - self.feedback_sample.stamp > self.settings.feedback_timeout_ns:
             raise ValueError(f'the newest feedback is {age:.4f} s old (feedback_timeout '
                              f'{self.settings.feedback_timeout:g} s)')
         measured = self.feedback_sample.position
@@ -196,7 +203,7 @@ class ControlLaw:
         sample = self.feedback_sample
         timeout = self.settings.feedback_timeout
         age = math.inf if sample is None else (now - sample.stamp) * NS
-        if age > timeout:
+        if sample is None or now - sample.stamp > self.settings.feedback_timeout_ns:
             if self.state == MOVING:
                 self._abort(f'feedback older than feedback_timeout {timeout:g} s '
                             f'(newest sample stamped {age:.4f} s ago)')

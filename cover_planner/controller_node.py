@@ -44,7 +44,7 @@ PARAMS = [
                                     "or from eq. 29's second difference of the error",
           choices=DERIVATIVES),
     Param('predict_feedback', True, 'propagate feedback over its age with the model'),
-    Param('feedback_timeout', 0.02, 'abort and command 0 V when feedback is older (s)',
+    Param('feedback_timeout', 0.03, 'abort and command 0 V when feedback is older (s)',
           0.0, 10.0, low_open=True),
     Param('path_tolerance', 0.1, 'abort when |planned - measured| exceeds this (rad)',
           0.0, 10.0, low_open=True),

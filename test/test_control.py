@@ -75,11 +75,11 @@ def test_feedback_older_than_the_timeout_aborts_to_zero_volts_by_its_stamp():
     loop = Loop()
     loop.start()
     loop.run(50)
-    loop.run(25, deliver=False)  # the drive goes silent
+    loop.run(35, deliver=False)  # the drive goes silent
     assert loop.law.state == ABORTED
     assert loop.commands[-1] == 0.0
     silent_for = next(i for i, c in enumerate(loop.commands[50:]) if c == 0.0)
-    assert silent_for == 20  # the newest stamp (49 ms) is 21 ms old at 70 ms: > 20 ms
+    assert silent_for == 30  # the newest stamp (49 ms) is 31 ms old at 80 ms: > 30 ms
     assert 'feedback older than feedback_timeout' in loop.law.take_events()[-1][1]
 
 
@@ -95,7 +95,7 @@ def test_a_burst_of_old_samples_after_a_stall_is_never_used():
         loop.law.feedback(*sample)
     commands = [loop.step(deliver=False) for _ in range(10)]
     assert loop.law.state == ABORTED
-    assert max(abs(c) for c in loop.commands[71:]) == 0.0
+    assert max(abs(c) for c in loop.commands[81:]) == 0.0
     assert commands == [0.0] * 10
 
 
@@ -104,8 +104,8 @@ def test_prediction_never_runs_past_the_feedback_timeout():
     law.feedback(0.0, 0.0, 0)
     law.accept(points(), 0)
     law.tick(0)
-    assert law.tick(20 * MS) != 0.0 or law.state == MOVING
-    assert law.tick(21 * MS) == 0.0
+    assert law.tick(30 * MS) != 0.0 or law.state == MOVING
+    assert law.tick(31 * MS) == 0.0
     assert law.state == ABORTED
 
 
@@ -125,9 +125,9 @@ def test_refusals_name_the_reason_and_nothing_moves(setup, reason):
 def test_a_trajectory_is_refused_when_the_feedback_is_already_too_old():
     law = ControlLaw(ControlSettings(), realtime=False)
     law.feedback(0.0, 0.0, 0)
-    with pytest.raises(ValueError, match='newest feedback is 0.0210 s old'):
-        law.accept(points(), 21 * MS)
-    law.accept(points(), 20 * MS)
+    with pytest.raises(ValueError, match='newest feedback is 0.0310 s old'):
+        law.accept(points(), 31 * MS)
+    law.accept(points(), 30 * MS)
     assert law.state == MOVING
 
 

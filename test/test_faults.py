@@ -10,7 +10,7 @@ import numpy as np
 from cover_sim.closed_loop import ClosedLoop
 
 DOMAIN = 75
-FEEDBACK_TIMEOUT, PERIOD = 0.02, 1e-3
+FEEDBACK_TIMEOUT, PERIOD = 0.03, 1e-3
 TIMER_JITTER = 0.003  # p99 period of the realtime loop here is 2.3 ms (README)
 
 
