@@ -34,6 +34,10 @@ HOLD_DELAY = 0.05   # s after `moving`: the relay starts holding feedback
 SETTLE = 0.3        # s recorded after the terminal status (voltages after an abort)
 END_TIMEOUT = 3.0   # s from the planner's answer to a terminal status: 15x the move
 DISCOVERY_GRACE = 1.0  # s after the monitor is matched, for the nodes to match each other
+# after a sim restart: a participant missed at its first announcements is found at the next
+# periodic one (Fast DDS: every 3 s); the controller once still had only the dead sim's
+# feedback 1.7 s after the kill
+RESTART_GRACE = 3.5
 
 
 def _die_with_parent() -> None:
@@ -291,7 +295,7 @@ class Deployment:
             self.monitor.expect('fresh_state', timeout=timeout + 10.0)
         else:  # a monitor that cannot match joint_states: give the sim time to start
             time.sleep(3.0)
-        time.sleep(DISCOVERY_GRACE)
+        time.sleep(RESTART_GRACE)
 
     def close(self) -> None:
         for process in [*self._others, *self.nodes.values()]:
