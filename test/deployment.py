@@ -288,7 +288,7 @@ class Deployment:
 
     def restart_sim(self, timeout: float = 30.0) -> None:
         """A new sim after a kill; returns once the monitor has a sample from it and the
-        other nodes have had DISCOVERY_GRACE to match it too."""
+        other nodes have had RESTART_GRACE to match it too."""
         self.start_node('sim')
         if self.sees_joint_states:
             self.monitor.send(cmd='fresh_state', timeout=timeout)
