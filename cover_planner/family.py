@@ -52,12 +52,18 @@ class Shape(NamedTuple):
 
     def profile(self, theta0: float, theta3: float, t3: float) -> Profile:
         """The member moving theta0 -> theta3 in t3, with t1 and t2 on the nanosecond
-        grid (profile.on_time_grid) and theta1 from the accel ratio."""
-        move = theta3 - theta0
-        velocity = self.velocity * move / t3
+        grid (profile.on_time_grid).
+
+        Both phases keep their ratio exactly and the cruise velocity absorbs the
+        rounding: a phase's peaks move ~60x faster with its ratio than with its
+        width, so leaving the rounding in the decel ratio made the peaks jump by
+        ~1e-6 between neighbouring nanoseconds.
+        """
         t1 = min(max(on_time_grid(self.accel_width * t3), TIME_RESOLUTION),
                  t3 - TIME_RESOLUTION)
         t2 = min(max(on_time_grid(t3 - self.decel_width * t3), t1), t3 - TIME_RESOLUTION)
+        covered = self.accel_ratio * t1 + (t2 - t1) + self.decel_ratio * (t3 - t2)
+        velocity = (theta3 - theta0) / covered if covered > 0.0 else math.inf
         return Profile(theta0, theta3, t1, theta0 + self.accel_ratio * velocity * t1, t2,
                        velocity, t3)
 

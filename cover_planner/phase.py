@@ -17,8 +17,11 @@ from typing import NamedTuple, Optional
 
 #: trailing coefficients below this fraction of the largest count as zero
 NEGLIGIBLE = 1e-12
-#: a cubic's roots are polished when its leading coefficient is below this fraction
-POLISH_BELOW = 1e-3
+#: a cubic's roots come from its closed form when its leading coefficient is at least
+#: this fraction of the largest, and are bracketed below it
+WELL_CONDITIONED = 1e-3
+#: Newton-bisection steps per bracketed root: ~6 from the middle, 60 bisections at worst
+MAX_ROOT_STEPS = 64
 
 
 class PhasePeaks(NamedTuple):
@@ -54,16 +57,16 @@ def unit_roots(c0: float, c1: float = 0.0, c2: float = 0.0, c3: float = 0.0) -> 
 
     Coefficients below NEGLIGIBLE times the largest lower the degree. Closed
     forms (trigonometric or Cardano for the cubic); when c3 is below
-    POLISH_BELOW times the largest, the cubic's roots are polished by one
-    Newton step, which repairs the rounding that dividing by it brings.
+    WELL_CONDITIONED times the largest, dividing by it loses the roots in
+    (0, 1) (a relative 1e-7 put one 1.5e-3 off), so they are bracketed between
+    the cubic's extrema instead (_bracketed_roots).
     """
     scale = max(abs(c0), abs(c1), abs(c2), abs(c3))
     tiny = NEGLIGIBLE * scale
     if abs(c3) > tiny:
-        roots = _cubic(c0 / c3, c1 / c3, c2 / c3)
-        if abs(c3) < POLISH_BELOW * scale:
-            roots = [_newton(c0, c1, c2, c3, r) for r in roots]
-        return [r for r in roots if 0.0 < r < 1.0]
+        if abs(c3) >= WELL_CONDITIONED * scale:
+            return [r for r in _cubic(c0 / c3, c1 / c3, c2 / c3) if 0.0 < r < 1.0]
+        return _bracketed_roots(c0, c1, c2, c3)
     if abs(c2) > tiny:
         return [r for r in _quadratic(c0, c1, c2) if 0.0 < r < 1.0]
     if abs(c1) > tiny and 0.0 < -c0 / c1 < 1.0:
@@ -71,9 +74,45 @@ def unit_roots(c0: float, c1: float = 0.0, c2: float = 0.0, c3: float = 0.0) -> 
     return []
 
 
-def _newton(c0: float, c1: float, c2: float, c3: float, r: float) -> float:
-    slope = c1 + r * (2.0 * c2 + r * 3.0 * c3)
-    return r - (c0 + r * (c1 + r * (c2 + r * c3))) / slope if slope != 0.0 else r
+def _bracketed_roots(c0: float, c1: float, c2: float, c3: float) -> list:
+    """Roots in (0, 1) of the cubic, one per monotone piece between its extrema
+    that changes sign, each by Newton's method kept inside its bracket."""
+    value = lambda s: c0 + s * (c1 + s * (c2 + s * c3))  # noqa: E731
+    turns = sorted(r for r in _quadratic(c1, 2.0 * c2, 3.0 * c3) if 0.0 < r < 1.0)
+    knots = [0.0, *turns, 1.0]
+    roots = []
+    for low, high in zip(knots, knots[1:]):
+        f_low, f_high = value(low), value(high)
+        if f_low == 0.0 and low > 0.0:
+            roots.append(low)
+        elif f_low * f_high < 0.0:
+            roots.append(_root_in(value, c1, c2, c3, low, high, f_low))
+    return roots
+
+
+def _root_in(value, c1: float, c2: float, c3: float, low: float, high: float,
+             f_low: float) -> float:
+    """The one root of a monotone cubic piece with a sign change on [low, high]."""
+    s = 0.5 * (low + high)
+    for _ in range(MAX_ROOT_STEPS):
+        f = value(s)
+        if f == 0.0:
+            return s
+        if (f < 0.0) == (f_low < 0.0):
+            low = s
+        else:
+            high = s
+        slope = c1 + s * (2.0 * c2 + s * 3.0 * c3)
+        step = s - f / slope if slope != 0.0 else low - 1.0
+        if abs(step - s) <= 4.0 * _EPSILON * max(abs(s), _EPSILON):
+            return s
+        s = step if low < step < high else 0.5 * (low + high)
+        if high - low <= 4.0 * _EPSILON:
+            return s
+    return s
+
+
+_EPSILON = 2.0 ** -52
 
 
 def _quadratic(c0: float, c1: float, c2: float) -> list:

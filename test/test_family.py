@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy import optimize
 
-from cover_planner.family import Shape, phase_times, shortest_time
+from cover_planner.family import Shape, phase_times, shape_of, shortest_time
 from cover_planner.limits import Limits
 from cover_planner.motor import MotorParameters
 from cover_planner.optimal import best_within_limits, minimum_time
@@ -132,3 +132,23 @@ def _phase_peak(profile, phase, name):
               'voltage': MOTOR.voltage(motion.velocity, motion.acceleration),
               'torque': MOTOR.torque(motion.velocity, motion.acceleration)}[name]
     return float(np.abs(values).max())
+
+
+@pytest.mark.parametrize('shape', [Shape(0.2867553306, 0.2867551358, 0.5000000012, 0.4999999137),
+                                   Shape(0.3, 0.4, 0.55, 0.7), Shape(0.5, 0.5, 0.5, 0.5)])
+def test_grid_rounding_keeps_each_phase_ratio_and_moves_peaks_smoothly(shape):
+    """t1 and t2 round to whole nanoseconds; the cruise velocity takes up the rounding,
+    so both ratios stay the shape's and the peaks move by ~1 ns / width per nanosecond
+    of t3 (the decel ratio used to take it up, and the peaks jumped by 6e-7)."""
+    move, limits = -4.647177331100721, Limits(velocity=9.0, jerk=1000.0, voltage=5.0)
+    t3 = shortest_time(shape, abs(move), limits, MOTOR)
+    worst = []
+    for k in range(-3, 4):
+        profile = shape.profile(2.0, 2.0 + move, t3 + k * 1e-9)
+        rounded = shape_of(profile)
+        assert rounded.accel_ratio == pytest.approx(shape.accel_ratio, rel=1e-12)
+        assert rounded.decel_ratio == pytest.approx(shape.decel_ratio, rel=1e-12)
+        worst.append(limits.worst(profile.peaks(MOTOR))[1])
+    smallest_width = min(shape.accel_width, shape.decel_width) * t3
+    steps = np.abs(np.diff(worst))
+    assert steps.max() <= 4 * 1e-9 / smallest_width

@@ -25,14 +25,14 @@ MOVE = math.radians(120.0)
 
 
 class FaultyDrive(Node):
-    """The motor, integrated at 1 kHz from the commands, with a fault from fault_at (s)."""
+    """The motor on the wall clock, sampled at 1 kHz, with a fault from fault_at (s)."""
 
     def __init__(self, fault, fault_at, **kwargs):
         super().__init__('faulty_drive', **kwargs)
         self.fault, self.fault_at = fault, fault_at
         self.model = Plant(MotorParameters())
         self.voltage, self.commands, self.statuses, self.count = 0.0, [], [], 0
-        self.started = None
+        self.started = self.integrated = None
         self.history = deque(maxlen=20)
         self.lag = 4
         self.states = self.create_publisher(JointState, messages.JOINT_STATES_TOPIC,
@@ -48,19 +48,30 @@ class FaultyDrive(Node):
         self.create_timer(1e-3, self.tick)
 
     def on_command(self, message):
+        self.advance()
         self.commands.append(message.data)
         self.voltage = message.data
+
+    def advance(self):
+        """Integrate the held voltage up to now: the motor runs on the wall clock, even
+        when this executor is late (a plant stepped 1 ms per tick slowed down with it)."""
+        now = self.get_clock().now()
+        if self.integrated is not None and now > self.integrated:
+            voltage = self.voltage if math.isfinite(self.voltage) else 0.0
+            self.model.step(voltage, (now - self.integrated).nanoseconds * 1e-9)
+        self.integrated = now
+        return now
 
     def elapsed(self):
         return 0.0 if self.started is None else \
             (self.get_clock().now() - self.started).nanoseconds * 1e-9
 
     def tick(self):
-        self.model.step(self.voltage if math.isfinite(self.voltage) else 0.0, 1e-3)
+        now = self.advance()
         self.count += 1
         # every sample keeps its true measurement time: late and out-of-order deliveries
         # resend old samples, they do not lie about when they were taken
-        self.history.append((self.get_clock().now(), self.model.position, self.model.velocity))
+        self.history.append((now, self.model.position, self.model.velocity))
         faulty = self.started is not None and self.elapsed() >= self.fault_at
         stamp, position, velocity = self.history[-1]
         if faulty:

@@ -8,6 +8,7 @@ from hypothesis import given, settings, strategies as st
 from cover_planner.optimal import optimal_profile, symmetric_profile
 from cover_planner.profile import Profile, paper_profile, peak_abs, quintic_hermite
 from cover_planner.motor import MotorParameters
+from cover_planner.phase import quartic_peak, unit_roots
 
 MOVE = math.radians(120.0)
 
@@ -115,6 +116,10 @@ def test_evaluate_holds_rest_outside_the_motion_and_vectorises():
     lambda: symmetric_profile(0, MOVE, 0.2, 0.2, 1.1),
     lambda: symmetric_profile(0, -MOVE, 0.2, 0.45, 2.9),
     lambda: Profile(0.0, 1.0, 0.1, 0.02, 0.5, 1.4, 0.9),
+    # phases a relative 1e-9 off ratio 1/2: the voltage quartic's cubic term almost
+    # vanishes; the closed-form cubic put its extremum 1.5e-3 off and the peak 0.36 % low
+    lambda: Profile(2.0, -2.647177331100721, 0.223805325, 1.065821218165956, 0.55667237,
+                    -8.348137219431795, 0.780477695),
 ])
 def test_analytic_peaks_match_dense_sampling(make):
     """Peaks from the roots of each piece's derivative: never below the sampled
@@ -123,6 +128,62 @@ def test_analytic_peaks_match_dense_sampling(make):
     for exact, sampled in zip(profile.peaks(), dense_peaks(profile)):
         assert exact >= sampled * (1 - 1e-12)
         assert exact == pytest.approx(sampled, rel=1e-8)
+
+
+#: coefficients of a physical size (subnormal ones lose every digit to underflow)
+coefficient = st.floats(-1.0, 1.0).filter(lambda c: c == 0.0 or abs(c) > 1e-100)
+nearly_cubic = dict(e1=coefficient, e2=coefficient, e3=coefficient,
+                    exponent=st.floats(-12.0, 0.0), sign=st.sampled_from([-1.0, 1.0]))
+
+
+def _with_small_last(e1, e2, e3, exponent, sign):
+    return e1, e2, e3, sign * 10.0 ** exponent * max(abs(e1), abs(e2), abs(e3))
+
+
+def _polished(r, c0, c1, c2, c3):
+    """A root from numpy's companion matrix, which is poor when c3 is small, after Newton
+    steps on the cubic itself (near a double root they may not converge: the caller
+    keeps only a polished value that is a root)."""
+    for _ in range(8):
+        slope = c1 + r * (2.0 * c2 + r * 3.0 * c3)
+        if slope == 0.0:
+            break
+        r -= (c0 + r * (c1 + r * (c2 + r * c3))) / slope
+    return r
+
+
+@settings(max_examples=300, deadline=None)
+@given(**nearly_cubic)
+def test_unit_roots_of_nearly_quadratic_cubics(e1, e2, e3, exponent, sign):
+    """A cubic term from 1e-12 to 1 of the others: every simple root in (0, 1) is found
+    to 1e-9 (numpy's companion-matrix roots as the oracle), and each value returned is a
+    root to 1e-10. Roots where the cubic's slope is below 1e-4 of its scale are
+    ill-conditioned for any method and are left to the peak test below."""
+    c0, c1, c2, c3 = _with_small_last(e1, e2, e3, exponent, sign)
+    found = unit_roots(c0, c1, c2, c3)
+    value = lambda s: c0 + s * (c1 + s * (c2 + s * c3))  # noqa: E731
+    slope = lambda s: c1 + s * (2.0 * c2 + s * 3.0 * c3)  # noqa: E731
+    scale = max(abs(c0), abs(c1), abs(c2), abs(c3))
+    for r in found:
+        assert 0.0 < r < 1.0 and abs(value(r)) <= 1e-10 * scale
+    for r in np.roots([c3, c2, c1, c0]):
+        r = _polished(r.real, c0, c1, c2, c3) if abs(r.imag) < 1e-9 else math.nan
+        if 1e-6 < r < 1.0 - 1e-6 and abs(slope(r)) >= 1e-4 * scale and \
+                abs(value(r)) <= 1e-14 * scale:
+            assert min((abs(f - r) for f in found), default=math.inf) <= 1e-9, (found, r)
+
+
+@settings(max_examples=300, deadline=None)
+@given(**nearly_cubic)
+def test_quartic_peak_when_its_last_term_almost_vanishes(e1, e2, e3, exponent, sign):
+    """The voltage and torque peaks of a phase near ratio 1/2: exact to 1e-12 of the
+    polynomial's scale, against the ends and numpy's roots of p'."""
+    e = _with_small_last(e1, e2, e3, exponent, sign)
+    p = lambda s: s * (e[0] + s * (e[1] + s * (e[2] + s * e[3])))  # noqa: E731
+    candidates = [1.0] + [r.real for r in np.roots([4 * e[3], 3 * e[2], 2 * e[1], e[0]])
+                          if abs(r.imag) < 1e-6 and 0.0 < r.real < 1.0]
+    expected = max(abs(p(s)) for s in candidates)
+    assert quartic_peak(*e)[0] == pytest.approx(expected, rel=0, abs=1e-12 * max(map(abs, e)))
 
 
 def test_peak_abs_of_polynomials_with_known_maxima():
