@@ -8,6 +8,7 @@ result to os.environ before rclpy.init(); what the user has chosen explicitly is
 """
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
 from collections.abc import Mapping
@@ -29,6 +30,16 @@ LOOPBACK_UDP_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
   <participant profile_name="loopback_udp" is_default_profile="true">
     <rtps>
       <builtin>
+        <!-- a participant that starts while its peers are busy can miss all five default
+             announcements (100 ms apart) and then waits for the periodic one, every 3 s:
+             announce for 1 s at start, then every second (bench/bench_rediscovery.py) -->
+        <discovery_config>
+          <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+          <initialAnnouncements>
+            <count>10</count>
+            <period><nanosec>100000000</nanosec></period>
+          </initialAnnouncements>
+        </discovery_config>
         <metatrafficUnicastLocatorList>
           <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
         </metatrafficUnicastLocatorList>
@@ -57,8 +68,11 @@ def discovery_range(environ: Mapping[str, str]) -> str:
 
 
 def loopback_udp_profile() -> str:
-    """Path of LOOPBACK_UDP_PROFILE written to the temporary directory (rewritten if changed)."""
-    path = os.path.join(tempfile.gettempdir(), f'cover_planner_loopback_udp_{os.getuid()}.xml')
+    """Path of LOOPBACK_UDP_PROFILE written to the temporary directory (rewritten if damaged);
+    the name carries a hash of the text, so two versions of the package never share a file."""
+    digest = hashlib.sha256(LOOPBACK_UDP_PROFILE.encode()).hexdigest()[:12]
+    path = os.path.join(tempfile.gettempdir(),
+                        f'cover_planner_loopback_udp_{os.getuid()}_{digest}.xml')
     try:
         with open(path) as existing:
             if existing.read() == LOOPBACK_UDP_PROFILE:

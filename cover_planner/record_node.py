@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from pathlib import Path
 from typing import Optional, Sequence
@@ -25,6 +26,7 @@ from rclpy.validate_topic_name import validate_topic_name
 
 from cover_planner import messages
 from cover_planner.bag import BagError, BagWriter, OfferedQos
+from cover_planner.dds_transport import participant_environment
 
 TIP_DEFLECTION_TOPIC = 'cover/tip_deflection'
 DEFAULT_TOPICS = (messages.JOINT_STATES_TOPIC, messages.VOLTAGE_TOPIC,
@@ -127,6 +129,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if args.folder.exists():
         sys.stderr.write(f'cover-record: {args.folder} exists already; give a new folder\n')
         return 2
+    # the nodes' transport (no Fast DDS shared memory, dds_transport.py)
+    os.environ.update(participant_environment(os.environ))
     rclpy.init(args=argv)
     bag = None
     try:

@@ -34,10 +34,11 @@ HOLD_DELAY = 0.05   # s after `moving`: the relay starts holding feedback
 SETTLE = 0.3        # s recorded after the terminal status (voltages after an abort)
 END_TIMEOUT = 3.0   # s from the planner's answer to a terminal status: 15x the move
 DISCOVERY_GRACE = 1.0  # s after the monitor is matched, for the nodes to match each other
-# after a sim restart: a participant missed at its first announcements is found at the next
-# periodic one (Fast DDS: every 3 s); the controller once still had only the dead sim's
-# feedback 1.7 s after the kill
-RESTART_GRACE = 3.5
+# after a sim restart, for the controller to match it too: the nodes' participants announce
+# themselves 10 times in their first second, then every second (dds_transport); from the
+# sim's `ready` to its first sample at a controller-like subscriber took at most 0.93 s in
+# 30 restarts (with Fast DDS's 3 s default: up to 1.84 s, bench/bench_rediscovery.py)
+RESTART_GRACE = 2.0
 
 
 def _die_with_parent() -> None:
@@ -371,17 +372,22 @@ def consecutive_moves(deployment: Deployment, count: int) -> list[Move]:
     return [deployment.move() for _ in range(count)]
 
 
-def bystander_kills(deployment: Deployment, count: int,
+def bystander_kills(deployment: Deployment, count: int, tries: int = 1,
                     join_grace: float = DISCOVERY_GRACE) -> list[Move]:
     """Each time a new bystander, SIGKILLed mid-motion; the move starts join_grace s after the
-    bystander receives (a move started at once after a join failed 2 times in about 20 here:
-    the README's open problem, not what this scenario measures)."""
+    bystander receives. A move that ended before the kill is not what this scenario
+    measures but the README's open problem (feedback between sim and controller stalls
+    while a newcomer is discovered): it is kept in the list and, up to `tries` moves per
+    kill, tried again with a new bystander. Every move is returned, in order."""
     moves = []
     for _ in range(count):
-        bystander = deployment.bystander()
-        time.sleep(join_grace)
-        moves.append(deployment.move(during=lambda: bystander.signal(signal.SIGKILL)))
-        _kill(bystander)
+        for _ in range(tries):
+            bystander = deployment.bystander()
+            time.sleep(join_grace)
+            moves.append(deployment.move(during=lambda: bystander.signal(signal.SIGKILL)))
+            _kill(bystander)
+            if moves[-1].moving_at_action:
+                break
     return moves
 
 

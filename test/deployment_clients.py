@@ -62,6 +62,13 @@ def commands() -> queue.Queue:
     return lines
 
 
+def received(info: dict) -> float:
+    """When DDS received a message, on time.monotonic(): not when this executor got to it,
+    so that gaps and the order of voltages and statuses are the delivery's and not this
+    process's scheduling (a monitor 133 ms late once shrank a 500 ms gap to 367 ms)."""
+    return time.monotonic() - (time.time_ns() - info['received_timestamp']) * 1e-9
+
+
 class Window:
     """Everything received between a move request and the end of its settle time."""
 
@@ -87,27 +94,27 @@ class Monitor(Node):
         self.create_subscription(Float64, VOLTAGE, self._on_voltage, 10)
         self.create_subscription(DiagnosticStatus, STATUS, self._on_status, STATUS_QOS)
 
-    def _on_state(self, message: JointState) -> None:
+    def _on_state(self, message: JointState, info: dict) -> None:
         self.seen['joint_states'] += 1
         self.position = message.position[0] if message.position else None
         if self.window is not None:
-            self.window.arrivals.append(time.monotonic())
+            self.window.arrivals.append(received(info))
             stamp = message.header.stamp
             self.window.stamps.append(stamp.sec + stamp.nanosec * 1e-9)
 
-    def _on_voltage(self, message: Float64) -> None:
+    def _on_voltage(self, message: Float64, info: dict) -> None:
         self.seen['voltage'] += 1
         if self.window is not None:
-            self.window.voltages.append((time.monotonic(), message.data))
+            self.window.voltages.append((received(info), message.data))
 
-    def _on_status(self, message: DiagnosticStatus) -> None:
+    def _on_status(self, message: DiagnosticStatus, info: dict) -> None:
         self.seen['status'] += 1
         if self.window is not None:
             values = {kv.key: kv.value for kv in message.values}
             values['message'] = message.message
-            self.window.statuses.append((time.monotonic(), values))
+            self.window.statuses.append((received(info), values))
             if values['state'] == 'moving':
-                say(event='moving', t=time.monotonic())
+                say(event='moving', t=self.window.statuses[-1][0])
 
 
 class MonitorProcess:
