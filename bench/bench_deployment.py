@@ -3,7 +3,7 @@ processes (defaults, realtime) plus a monitoring client process. Each repetition
 fresh deployment and measures idle CPU, consecutive moves, bystander SIGKILLs, sim SIGKILLs
 and SIGINT to each node. Prints one table: targets, each repetition, the spread.
 
-Run: .venv/bin/python bench/bench_deployment.py [--repeats 3] [--moves 10] [--verbose]
+Run: .venv/bin/python bench/bench_deployment.py [--repeats 3] [--moves 10] [--thread-priority 0] [--verbose]
 (ROS_DOMAIN_ID 140 by default, LOCALHOST discovery; about 75 s per repetition on this machine.)
 """
 from __future__ import annotations
@@ -25,7 +25,10 @@ from deployment import (NODES, Deployment, bystander_kills,  # noqa: E402
 def repetition(args, index: int) -> tuple[list[tuple[str, str, object]], list[str]]:
     """(figure, target, value) of one fresh deployment, and lines describing each move."""
     log_dir = Path(tempfile.mkdtemp(prefix=f'bench_deployment_{index}_'))
-    with Deployment(args.domain, log_dir, joint_states_qos=args.joint_states_qos) as system:
+    parameters = {} if args.thread_priority is None else \
+        {name: {'thread_priority': args.thread_priority} for name in ('sim', 'controller')}
+    with Deployment(args.domain, log_dir, joint_states_qos=args.joint_states_qos,
+                    parameters=parameters) as system:
         system.start()
         idle = system.idle(args.cpu_seconds)
         moves = consecutive_moves(system, args.moves)
@@ -97,6 +100,9 @@ def main() -> None:
     parser.add_argument('--joint-states-qos', choices=('reliable', 'best_effort'),
                         default='reliable', help="the monitor's joint_states subscription "
                         '(reliable = default QoS, as interface.md promises)')
+    parser.add_argument('--thread-priority', type=int, default=None,
+                        help="the sim's and controller's thread_priority (default: theirs, "
+                        '50; 0 = no SCHED_FIFO)')
     parser.add_argument('--verbose', action='store_true', help='one line per move')
     args = parser.parse_args()
     for name in ('repeats', 'moves', 'bystander_kills', 'sim_kills'):

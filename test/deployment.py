@@ -222,7 +222,7 @@ class Deployment:
     """The three nodes, the monitor and optional peers; a context manager that cleans up."""
 
     def __init__(self, domain_id: int, log_dir: Path, *, joint_states_qos: str = 'reliable',
-                 relay: bool = False) -> None:
+                 relay: bool = False, parameters: Optional[dict[str, dict]] = None) -> None:
         self.env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED='1',
                         ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
         self.log_dir = Path(log_dir)
@@ -230,6 +230,7 @@ class Deployment:
         self.joint_states_qos = joint_states_qos
         self.relay: Optional[Process] = None
         self.relayed = relay
+        self.parameters = parameters or {}  # node name -> {parameter: value}, as -p name:=value
         self.nodes: dict[str, Process] = {}
         self.monitor: Optional[Process] = None
         self.sees_joint_states = False
@@ -248,9 +249,11 @@ class Deployment:
             if old.alive():
                 raise RuntimeError(f'{name} (pid {old.pid}) is still running')
             old.stop()
-        args = [str(BIN / name)]
+        ros_args = [arg for key, value in self.parameters.get(name, {}).items()
+                    for arg in ('-p', f'{key}:={value}')]
         if name == 'sim' and self.relayed:
-            args += ['--ros-args', '-r', 'joint_states:=raw_joint_states']
+            ros_args += ['-r', 'joint_states:=raw_joint_states']
+        args = [str(BIN / name)] + (['--ros-args', *ros_args] if ros_args else [])
         self.nodes[name] = Process(name, args, self.env, self.log_dir)
         return self.nodes[name]
 
