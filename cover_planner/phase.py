@@ -20,7 +20,7 @@ NEGLIGIBLE = 1e-12
 #: a cubic's roots come from its closed form when its leading coefficient is at least
 #: this fraction of the largest, and are bracketed below it
 WELL_CONDITIONED = 1e-3
-#: Newton-bisection steps per bracketed root: ~6 from the middle, 60 bisections at worst
+#: Newton-bisection steps per bracketed root: 2-6 in practice, ~60 bisections at worst
 MAX_ROOT_STEPS = 64
 
 
@@ -76,9 +76,11 @@ def unit_roots(c0: float, c1: float = 0.0, c2: float = 0.0, c3: float = 0.0) -> 
 
 def _bracketed_roots(c0: float, c1: float, c2: float, c3: float) -> list:
     """Roots in (0, 1) of the cubic, one per monotone piece between its extrema
-    that changes sign, each by Newton's method kept inside its bracket."""
+    that changes sign, each by Newton's method kept inside its bracket, from the
+    root of the quadratic part there if it has one (two steps then, not six)."""
     value = lambda s: c0 + s * (c1 + s * (c2 + s * c3))  # noqa: E731
     turns = sorted(r for r in _quadratic(c1, 2.0 * c2, 3.0 * c3) if 0.0 < r < 1.0)
+    guesses = _quadratic(c0, c1, c2) if c2 != 0.0 else []
     knots = [0.0, *turns, 1.0]
     roots = []
     for low, high in zip(knots, knots[1:]):
@@ -86,14 +88,15 @@ def _bracketed_roots(c0: float, c1: float, c2: float, c3: float) -> list:
         if f_low == 0.0 and low > 0.0:
             roots.append(low)
         elif f_low * f_high < 0.0:
-            roots.append(_root_in(value, c1, c2, c3, low, high, f_low))
+            start = next((g for g in guesses if low < g < high), 0.5 * (low + high))
+            roots.append(_root_in(value, c1, c2, c3, low, high, f_low, start))
     return roots
 
 
 def _root_in(value, c1: float, c2: float, c3: float, low: float, high: float,
-             f_low: float) -> float:
-    """The one root of a monotone cubic piece with a sign change on [low, high]."""
-    s = 0.5 * (low + high)
+             f_low: float, s: float) -> float:
+    """The one root of a monotone cubic piece with a sign change on [low, high], by
+    Newton's method from s, bisecting whenever a step would leave the bracket."""
     for _ in range(MAX_ROOT_STEPS):
         f = value(s)
         if f == 0.0:
