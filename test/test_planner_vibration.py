@@ -47,3 +47,26 @@ def test_declared_mode_is_planned_for_and_published_in_full(planner):
     points = messages.from_message(planner.published[-1], 'cover_joint')
     assert len(points.times) > 4  # every breakpoint of the shaped motion
     assert points_spectrum(points).band_residual(Mode(30.0), 0.1)[0] <= 5e-6
+
+
+def test_parameter_change_returns_before_planning_and_the_rest_moves_are_planned_next(planner):
+    """Planning ahead inside the parameter callback held set_parameters for tens of ms; it
+    now runs from the executor just after, and a request from a rest position is served by
+    it without planning again."""
+    calls = []
+    plan = planner._plans._planner
+    planner._plans._planner = lambda request: calls.append(request) or plan(request)
+    assert planner.set_parameters([Parameter('mode_frequency', value=30.0)])[0].successful
+    assert calls == []
+    executor = rclpy.executors.SingleThreadedExecutor(context=planner.context)
+    executor.add_node(planner)
+    for _ in range(5):
+        executor.spin_once(timeout_sec=0.05)
+    open_position = planner.settings['open_position']
+    assert sorted((r.start, r.target) for r in calls) == [(0.0, open_position),
+                                                          (open_position, 0.0)]
+    assert all(r.mode == Mode(30.0) for r in calls)
+    planner._position, planner._stamp = 0.0, planner.get_clock().now()  # a fresh joint state
+    ok, _ = planner._plan_and_publish('open_position')
+    assert ok and len(calls) == 2 and planner._plans.hits == 1
+    executor.remove_node(planner)
