@@ -99,7 +99,8 @@ class Planner(Node):
     def _apply(self, values: dict[str, Any]) -> None:
         """Check new settings (ValueError refuses them), and have the open and close moves
         planned ahead for them just after the parameter call has returned: planning in
-        it held set_parameters for 36 ms (median; up to 115 ms) when a mode changed."""
+        it held set_parameters for ~30 ms (up to 69 ms) when a mode changed
+        (bench/bench_parameters.py)."""
         self._check(values)
         if self._plan_ahead is not None:
             self.destroy_timer(self._plan_ahead)
