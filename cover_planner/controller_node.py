@@ -131,15 +131,14 @@ class Controller(Node):
     def _take_feedback(self) -> None:
         name = self.settings['joint_name']
         for message, _ in take_all(self._feedback):
-            if name not in message.name:
+            sample = messages.joint_sample(message, name)
+            if sample is None:
                 continue
-            index = list(message.name).index(name)
-            if index >= len(message.position) or index >= len(message.velocity):
+            if sample.position is None or sample.velocity is None:
+                # the law needs both: prediction and the derivative run on the velocity
                 self._warn_once('feedback', f'joint_states without position/velocity for {name!r}')
                 continue
-            stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
-            problem = self._law.feedback(float(message.position[index]),
-                                         float(message.velocity[index]), stamp)
+            problem = self._law.feedback(sample.position, sample.velocity, sample.stamp)
             if problem:
                 self._warn_once(*problem)
 

@@ -1,9 +1,12 @@
 """Conversions between ROS messages and the pure types; the one place that knows both."""
 from __future__ import annotations
 
+from typing import NamedTuple, Optional
+
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from cover_planner.trajectory import PointTrajectory
@@ -30,6 +33,27 @@ SAMPLES = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: best effort, depth 1: feedback for control, so a late reader gets the newest
 #: sample, not a backlog (matches sensor-data and reliable publishers alike)
 FRESHEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+class JointSample(NamedTuple):
+    """One joint's entry in a sensor_msgs/JointState, values as sent (NaN included)."""
+
+    position: Optional[float]  # None: the message has no position for the joint
+    velocity: Optional[float]  # None: no velocity (JointState allows empty arrays)
+    stamp: int  # header stamp, ns
+
+
+def joint_sample(message: JointState, joint_name: str) -> Optional[JointSample]:
+    """The named joint's entry, or None when the message does not name it (a JointState
+    may carry other joints). Which values to use is the caller's policy."""
+    names = list(message.name)
+    if joint_name not in names:
+        return None
+    index = names.index(joint_name)
+    position = float(message.position[index]) if index < len(message.position) else None
+    velocity = float(message.velocity[index]) if index < len(message.velocity) else None
+    stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+    return JointSample(position, velocity, stamp)
 
 
 def duration_msg(seconds: float) -> Duration:

@@ -12,7 +12,6 @@ from typing import Any, Optional
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -76,7 +75,7 @@ class Planner(Node):
         super().__init__('planner', **kwargs)
         self._position: Optional[float] = None
         self._velocity = 0.0
-        self._stamp = None
+        self._stamp = 0  # ns, of the newest joint state
         self._motion_state = 'idle'
         self._pending_until = None  # published, not yet confirmed by the controller
         self._plans = PlanCache()
@@ -131,15 +130,14 @@ class Planner(Node):
     def _take_joint_states(self) -> None:
         name = self.settings['joint_name']
         for message, _ in take_all(self._states):
-            if name not in message.name:
+            sample = messages.joint_sample(message, name)
+            if sample is None or sample.position is None or not math.isfinite(sample.position):
                 continue
-            index = list(message.name).index(name)
-            if index < len(message.position) and math.isfinite(message.position[index]):
-                self._position = float(message.position[index])
-                velocity = message.velocity[index] if index < len(message.velocity) else 0.0
-                self._velocity = float(velocity) if math.isfinite(velocity) else math.inf
-                self._stamp = Time.from_msg(message.header.stamp,
-                                            clock_type=self.get_clock().clock_type)
+            self._position, self._stamp = sample.position, sample.stamp
+            # no velocity sent: rest is judged by the controller's status alone; a
+            # non-finite one is taken as moving
+            velocity = 0.0 if sample.velocity is None else sample.velocity
+            self._velocity = velocity if math.isfinite(velocity) else math.inf
 
     def _on_status(self, message: DiagnosticStatus) -> None:
         values = {kv.key: kv.value for kv in message.values}
@@ -164,7 +162,7 @@ class Planner(Node):
         self._take_joint_states()
         if self._position is None:
             return False, f'no joint state received yet for {values["joint_name"]!r}'
-        age = (self.get_clock().now() - self._stamp).nanoseconds * 1e-9
+        age = (self.get_clock().now().nanoseconds - self._stamp) * 1e-9
         if age > values['state_timeout']:
             return False, (f'the newest joint state is {age:.3g} s old (state_timeout '
                            f'{values["state_timeout"]:g} s): is the drive running?')

@@ -7,6 +7,7 @@ import math
 import pytest
 from builtin_interfaces.msg import Duration
 from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from cover_planner import messages
@@ -146,3 +147,24 @@ def test_infeasible_limits_refuse_the_request_with_the_shortest_duration(loop):
     shortest = plan(PlanRequest(0.0, math.radians(120.0), limits=Limits(torque=1.0),
                                 min_time=True)).profile.t3
     assert 'torque limit' in response.message and f'{shortest:.6f} s' in response.message
+
+
+@pytest.mark.parametrize('names, positions, velocities, expected', [
+    (['cover_joint'], [0.5], [0.1], (0.5, 0.1)),
+    (['elbow', 'cover_joint'], [9.0, 0.5], [9.0, 0.1], (0.5, 0.1)),
+    (['cover_joint'], [0.5], [], (0.5, None)),       # JointState allows empty arrays
+    (['elbow', 'cover_joint'], [9.0], [9.0], (None, None)),  # arrays shorter than names
+    (['cover_joint'], [math.nan], [0.1], (math.nan, 0.1)),    # as sent: policy is the node's
+    (['elbow'], [0.5], [0.1], None),
+])
+def test_one_joint_state_parser_for_planner_and_controller(names, positions, velocities,
+                                                           expected):
+    message = JointState(name=names, position=positions, velocity=velocities)
+    message.header.stamp.sec, message.header.stamp.nanosec = 3, 250
+    sample = messages.joint_sample(message, 'cover_joint')
+    if expected is None:
+        assert sample is None
+        return
+    for got, want in zip((sample.position, sample.velocity), expected):
+        assert got == want or (got is not None and math.isnan(got) and math.isnan(want))
+    assert sample.stamp == 3_000_000_250
