@@ -9,6 +9,7 @@ import threading
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.signals import SignalHandlerOptions
 
@@ -45,7 +46,11 @@ def run(node_class, args=None, *more_classes) -> None:
     # no Fast DDS shared memory: a peer SIGKILLed while holding its port's lock stalls
     # every writer to it for 1 s, GIL held (dds_transport.py)
     os.environ.update(participant_environment(os.environ))
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except (_rclpy.UnknownROSArgsError, _rclpy.RCLError) as error:
+        # --ros-args rcl cannot use: a missing --params-file, `-p name` without a value
+        _refuse(node_class, f'bad ROS arguments: {rcl_reason(error)}')
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
@@ -70,5 +75,14 @@ def _start(node_class):
     try:
         return node_class()
     except (ValueError, InvalidParameterTypeException, InvalidParameterValueException) as error:
-        sys.stderr.write(f'{node_class.__name__.lower()}: refused to start: {error}\n')
-        sys.exit(2)
+        _refuse(node_class, str(error))
+
+
+def _refuse(node_class, reason: str) -> None:
+    sys.stderr.write(f'{node_class.__name__.lower()}: refused to start: {reason}\n')
+    sys.exit(2)
+
+
+def rcl_reason(error: Exception) -> str:
+    """rcl's message without the source locations it appends (", at /project/src/...")."""
+    return str(error).split(', at /')[0]

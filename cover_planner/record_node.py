@@ -10,14 +10,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import sys
 from pathlib import Path
 from typing import Optional, Sequence
 
-import rclpy
 from rclpy.exceptions import InvalidTopicNameException
-from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.topic_endpoint_info import TopicEndpointInfo
@@ -26,7 +24,7 @@ from rclpy.validate_topic_name import validate_topic_name
 
 from cover_planner import messages
 from cover_planner.bag import BagError, BagWriter, OfferedQos
-from cover_planner.dds_transport import participant_environment
+from cover_planner.node_main import rcl_reason, run
 
 TIP_DEFLECTION_TOPIC = 'cover/tip_deflection'
 DEFAULT_TOPICS = (messages.JOINT_STATES_TOPIC, messages.VOLTAGE_TOPIC,
@@ -119,7 +117,11 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     argv = sys.argv if argv is None else ['cover-record', *argv]
-    args = parse_args(remove_ros_args(argv)[1:])
+    try:
+        args = parse_args(remove_ros_args(argv)[1:])
+    except (_rclpy.UnknownROSArgsError, _rclpy.RCLError) as error:
+        sys.stderr.write(f'cover-record: bad ROS arguments: {rcl_reason(error)}\n')
+        return 2
     for topic in args.topics:
         try:
             validate_topic_name(topic)
@@ -129,29 +131,28 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if args.folder.exists():
         sys.stderr.write(f'cover-record: {args.folder} exists already; give a new folder\n')
         return 2
-    # the nodes' transport (no Fast DDS shared memory, dds_transport.py)
-    os.environ.update(participant_environment(os.environ))
-    rclpy.init(args=argv)
-    bag = None
     try:
         bag = BagWriter(args.folder)
-        recorder = Recorder(bag, args.topics)
-        rclpy.spin(recorder)
     except BagError as error:
         sys.stderr.write(f'cover-record: {error}\n')
         return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        if rclpy.ok():
-            raise
-        # SIGTERM shut the context down while the executor was waiting: a clean stop
+    recorders: list[Recorder] = []
+
+    def recorder() -> Recorder:
+        recorders.append(Recorder(bag, args.topics))
+        return recorders[-1]
+
+    try:
+        # as every node: the loopback-UDP transport, and Ctrl-C or SIGTERM end the spin
+        run(recorder, argv)
+    except BagError as error:
+        sys.stderr.write(f'cover-record: {error}\n')
+        return 2
     finally:
-        if bag is not None:
-            bag.close()
-        rclpy.try_shutdown()
+        bag.close()
+    counts = recorders[0].counts if recorders else {}
     print(f'cover-record: wrote {args.folder} ('
-          + ', '.join(f'{t}: {n}' for t, n in recorder.counts.items()) + ')')
+          + ', '.join(f'{t}: {n}' for t, n in counts.items()) + ')')
     return 0
 
 

@@ -110,3 +110,18 @@ def test_a_bad_parameter_file_value_stops_the_node_with_one_clear_line(tmp_path)
     assert process.returncode == 2
     assert "method must be one of optimal, search, paper_b, got 'fastest'" in output
     assert 'Traceback' not in output
+
+
+@pytest.mark.parametrize('ros_args, named', [
+    (('--params-file', '/nonexistent/cover.yaml'), "Couldn't parse params file"),
+    (('-p', 'max_voltage'), "Couldn't parse parameter override rule"),
+    (('--no-such-flag',), "['--no-such-flag']"),
+])
+def test_ros_arguments_rcl_cannot_use_stop_the_node_with_one_clear_line(ros_args, named):
+    process = start('planner', *ros_args)
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 2, output
+    # rcl logs its own "[ERROR] [rcl]: Failed to parse ..." line first
+    last = output.strip().splitlines()[-1]
+    assert last.startswith('planner: refused to start: bad ROS arguments') and named in last
+    assert 'Traceback' not in output, output

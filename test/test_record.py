@@ -277,6 +277,9 @@ def test_a_killed_recorder_loses_at_most_the_last_chunk(tmp_path):
 @pytest.mark.parametrize('args, words', [
     (['{folder}'], 'exists already'),
     (['{new}', 'bad topic'], "bad topic name 'bad topic'"),
+    (['{new}', '--ros-args', '--bad'], "bad ROS arguments: ['--bad']"),
+    (['{new}', '--ros-args', '--params-file', '{folder}/none.yaml'],
+     "bad ROS arguments: Failed to parse ROS arguments: Couldn't parse params file"),
 ])
 def test_bad_input_exits_2_with_one_line(tmp_path, args, words):
     args = [a.format(folder=tmp_path, new=tmp_path / 'new') for a in args]
