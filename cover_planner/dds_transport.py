@@ -3,8 +3,10 @@
 With shared memory, a process SIGKILLed while its listener holds the interprocess mutex of its
 own port leaves that mutex locked; every later write to it waits out boost.interprocess's 1 s
 lock timeout inside publish(), with the GIL held (bench/stall_repro.py, issue 7). UDP on the
-loopback interface has no such shared lock. Call participant_environment() and apply its
-result to os.environ before rclpy.init(); what the user has chosen explicitly is left alone.
+loopback interface has no such shared lock. The same profile announces the participant more
+often than Fast DDS's default, so a restarted peer is found within about a second
+(bench/bench_rediscovery.py). Call participant_environment() and apply its result to
+os.environ before rclpy.init(); what the user has chosen explicitly is left alone.
 """
 from __future__ import annotations
 
