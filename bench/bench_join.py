@@ -1,0 +1,116 @@
+"""Does joint_states delivery to a node stall while a bystander process joins? Issue 7's open
+join problem, looked at without the control loop in the way.
+
+The real `sim` and `controller` run as separate processes (console scripts, defaults,
+realtime). This process subscribes joint_states as the controller does (its transport from
+dds_transport, as node_main.run applies it), twice on one participant: reliable depth 1 (the
+controller's QoS) and best effort depth 1, and keeps each sample's DDS reception time (not
+when its executor got to it). Each round starts a bystander (test/deployment_clients.py:
+subscribes joint_states and the voltage), SIGKILLs it 1.5 s after it receives, and waits 1 s.
+Printed per round: the longest gap between receptions from the bystander's start to 1 s
+after its kill, for each subscription, beside the longest gap of a quiet window before it.
+
+Run: .venv/bin/python bench/bench_join.py [--rounds 10] [--probe-transport default]
+(ROS_DOMAIN_ID 151, LOCALHOST discovery; about 6 s per round.)
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import statistics
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
+
+from cover_planner.dds_transport import participant_environment  # noqa: E402
+from deployment import BIN, CLIENTS, Process  # noqa: E402
+
+QUIET_S = 2.0   # s before each bystander: the baseline window
+HOLD_S = 1.5    # s the bystander lives after it first receives
+AFTER_S = 1.0   # s after its kill
+
+
+def max_gap(times: list[float], start: float, end: float) -> float:
+    inside = [t for t in times if start <= t <= end]
+    return max((b - a for a, b in zip(inside, inside[1:])), default=float('inf'))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--rounds', type=int, default=10)
+    parser.add_argument('--domain', type=int, default=151)
+    parser.add_argument('--probe-transport', choices=('nodes', 'default'), default='nodes',
+                        help="this process's participant: the nodes' (loopback UDP, as the "
+                        "controller) or rmw's default under LOCALHOST (shared memory, as the "
+                        'bystanders and monitoring tools)')
+    args = parser.parse_args()
+    os.environ.update(ROS_DOMAIN_ID=str(args.domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    clients_env = dict(os.environ, PYTHONUNBUFFERED='1')  # bystanders: default transport
+    nodes_env = dict(os.environ, **participant_environment(os.environ))
+    if args.probe_transport == 'nodes':
+        os.environ.update(nodes_env)
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+
+    from cover_planner import messages
+
+    log_dir = Path(tempfile.mkdtemp(prefix='bench_join_'))
+    nodes = [Process(name, [str(BIN / name)], clients_env, log_dir)
+             for name in ('sim', 'controller')]
+    rclpy.init()
+    probe = rclpy.create_node('join_probe')
+    arrivals: dict[str, list[float]] = {'reliable': [], 'best effort': []}
+    for name, qos in (('reliable', messages.STATES), ('best effort', messages.FRESHEST)):
+        probe.create_subscription(
+            JointState, messages.JOINT_STATES_TOPIC,
+            lambda m, info, name=name: arrivals[name].append(info['received_timestamp'] * 1e-9),
+            qos)
+    executor = SingleThreadedExecutor()
+    executor.add_node(probe)
+    spinning = threading.Thread(target=executor.spin, daemon=True)
+    spinning.start()
+    rows = []
+    try:
+        time.sleep(3.0)
+        for _ in range(args.rounds):
+            quiet = time.time()
+            time.sleep(QUIET_S)
+            joined = time.time()
+            bystander = Process('bystander', [sys.executable, str(CLIENTS), 'bystander'],
+                                clients_env, log_dir, client=True)
+            if bystander.expect('ready', timeout=30.0) is None:
+                raise SystemExit('bystander never received')
+            time.sleep(HOLD_S)
+            bystander.signal(signal.SIGKILL)
+            bystander.wait(5.0)
+            bystander.stop()
+            time.sleep(AFTER_S)
+            end = time.time()
+            rows.append({name: (max_gap(times, quiet, joined), max_gap(times, joined, end))
+                         for name, times in arrivals.items()})
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        rclpy.try_shutdown()
+        for node in nodes:
+            node.stop()
+    print(f'{"round":>5s}  ' + '  '.join(f'{n + " quiet / join (ms)":>30s}' for n in arrivals))
+    for index, row in enumerate(rows):
+        print(f'{index:5d}  ' + '  '.join(f'{q * 1e3:14.1f} / {j * 1e3:13.1f}'
+                                          for q, j in row.values()))
+    for name in arrivals:
+        quiet = [r[name][0] * 1e3 for r in rows]
+        join = [r[name][1] * 1e3 for r in rows]
+        print(f'{name:12s} quiet median {statistics.median(quiet):6.1f} max {max(quiet):6.1f} ms;'
+              f' join median {statistics.median(join):6.1f} max {max(join):6.1f} ms; '
+              f'join > 20 ms in {sum(j > 20 for j in join)}/{len(join)}')
+
+
+if __name__ == '__main__':
+    main()
