@@ -2,15 +2,18 @@
 join problem, looked at without the control loop in the way.
 
 The real `sim` and `controller` run as separate processes (console scripts, defaults,
-realtime). This process subscribes joint_states as the controller does (its transport from
-dds_transport, as node_main.run applies it), twice on one participant: reliable depth 1 (the
-controller's QoS) and best effort depth 1, and keeps each sample's DDS reception time (not
-when its executor got to it). Each round starts a bystander (test/deployment_clients.py:
+realtime). This process subscribes joint_states with the controller's transport (from
+dds_transport, as node_main.run applies it), twice on one participant: reliable and best
+effort, and keeps each sample's DDS reception time (not when its executor got to it). Both
+keep 1,000 samples: with the controller's depth of 1, samples that arrive while this
+process's executor is busy are replaced before it takes them, and their reception times are
+lost, which shows as gaps that the transport never had. Each round starts a bystander (test/deployment_clients.py:
 subscribes joint_states and the voltage), SIGKILLs it 1.5 s after it receives, and waits 1 s.
 Printed per round: the longest gap between receptions from the bystander's start to 1 s
 after its kill, for each subscription, beside the longest gap of a quiet window before it.
 
 Run: .venv/bin/python bench/bench_join.py [--rounds 10] [--probe-transport default]
+[--reception-priority 0]
 (ROS_DOMAIN_ID 151, LOCALHOST discovery; about 6 s per round.)
 """
 from __future__ import annotations
@@ -48,25 +51,33 @@ def main() -> None:
                         help="this process's participant: the nodes' (loopback UDP, as the "
                         "controller) or rmw's default under LOCALHOST (shared memory, as the "
                         'bystanders and monitoring tools)')
+    parser.add_argument('--reception-priority', type=int, default=None,
+                        help='SCHED_FIFO priority of the reception threads of the sim, the '
+                        'controller and the nodes-transport probe (0: ordinary scheduling; '
+                        'default: as the nodes choose, dds_transport.RECEPTION_PRIORITY where '
+                        'permitted)')
     args = parser.parse_args()
     os.environ.update(ROS_DOMAIN_ID=str(args.domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     clients_env = dict(os.environ, PYTHONUNBUFFERED='1')  # bystanders: default transport
-    nodes_env = dict(os.environ, **participant_environment(os.environ))
+    nodes_env = dict(clients_env, **participant_environment(os.environ, args.reception_priority))
     if args.probe_transport == 'nodes':
         os.environ.update(nodes_env)
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
     from cover_planner import messages
 
     log_dir = Path(tempfile.mkdtemp(prefix='bench_join_'))
-    nodes = [Process(name, [str(BIN / name)], clients_env, log_dir)
+    nodes = [Process(name, [str(BIN / name)], nodes_env, log_dir)
              for name in ('sim', 'controller')]
     rclpy.init()
     probe = rclpy.create_node('join_probe')
     arrivals: dict[str, list[float]] = {'reliable': [], 'best effort': []}
-    for name, qos in (('reliable', messages.STATES), ('best effort', messages.FRESHEST)):
+    for name, reliability in (('reliable', ReliabilityPolicy.RELIABLE),
+                              ('best effort', ReliabilityPolicy.BEST_EFFORT)):
+        qos = QoSProfile(depth=1000, reliability=reliability)
         probe.create_subscription(
             JointState, messages.JOINT_STATES_TOPIC,
             lambda m, info, name=name: arrivals[name].append(info['received_timestamp'] * 1e-9),

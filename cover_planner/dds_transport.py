@@ -5,7 +5,10 @@ own port leaves that mutex locked; every later write to it waits out boost.inter
 lock timeout inside publish(), with the GIL held (bench/stall_repro.py, issue 7). UDP on the
 loopback interface has no such shared lock. The same profile announces the participant more
 often than Fast DDS's default, so a restarted peer is found within about a second
-(bench/bench_rediscovery.py). Call participant_environment() and apply its result to
+(bench/bench_rediscovery.py), and runs its reception threads under SCHED_FIFO where the
+process may: the controller's feedback and the sim's commands arrive through them, and on
+this machine an ordinary thread woken by a sample could wait 28 ms behind another process's
+thread (bench/bench_join.py, README). Call participant_environment() and apply its result to
 os.environ before rclpy.init(); what the user has chosen explicitly is left alone.
 """
 from __future__ import annotations
@@ -13,12 +16,14 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+import threading
 from collections.abc import Mapping
+from typing import Optional
 
 # Under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, rmw_fastrtps 8.4 adds its own shared-memory
 # transport over any profile or FASTDDS_BUILTIN_TRANSPORTS. So this profile does what LOCALHOST
 # does (unicast discovery to 127.0.0.1, no multicast) and the range is handed to it (SUBNET).
-LOOPBACK_UDP_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
+_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
     <transport_descriptor>
@@ -26,7 +31,7 @@ LOOPBACK_UDP_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
       <type>UDPv4</type>
       <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
       <!-- as rmw_fastrtps does under LOCALHOST: discover up to 32 processes on this host -->
-      <maxInitialPeersRange>32</maxInitialPeersRange>
+      <maxInitialPeersRange>32</maxInitialPeersRange>{reception_threads}
     </transport_descriptor>
   </transport_descriptors>
   <participant profile_name="loopback_udp" is_default_profile="true">
@@ -69,33 +74,77 @@ def discovery_range(environ: Mapping[str, str]) -> str:
     return 'LOCALHOST' if environ.get('ROS_LOCALHOST_ONLY') == '1' else 'SUBNET'
 
 
-def loopback_udp_profile() -> str:
-    """Path of LOOPBACK_UDP_PROFILE written to the temporary directory (rewritten if damaged);
-    the name carries a hash of the text, so two versions of the package never share a file."""
-    digest = hashlib.sha256(LOOPBACK_UDP_PROFILE.encode()).hexdigest()[:12]
+#: SCHED_FIFO priority of the reception threads: above every ordinary thread, below the sim's
+#: and the controller's loops (their thread_priority, 50 by default)
+RECEPTION_PRIORITY = 40
+_RECEPTION_THREADS = """
+      <default_reception_threads>
+        <scheduling_policy>1</scheduling_policy><!-- SCHED_FIFO -->
+        <priority>{priority}</priority>
+      </default_reception_threads>"""
+
+
+def profile_text(reception_priority: int = 0) -> str:
+    """The participant profile; reception threads under SCHED_FIFO at reception_priority
+    when it is above 0, with ordinary scheduling otherwise."""
+    threads = _RECEPTION_THREADS.format(priority=reception_priority) \
+        if reception_priority > 0 else ''
+    return _PROFILE.format(reception_threads=threads)
+
+
+def fifo_permitted(priority: int) -> bool:
+    """Whether this process may run a thread under SCHED_FIFO at priority: tried on a thread
+    of its own that then ends (Fast DDS logs an error per thread it cannot raise)."""
+    permitted = []
+
+    def attempt() -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+            permitted.append(True)
+        except (OSError, AttributeError):
+            permitted.append(False)
+
+    thread = threading.Thread(target=attempt)
+    thread.start()
+    thread.join()
+    return permitted[0]
+
+
+def loopback_udp_profile(text: str) -> str:
+    """Path of the profile text written to the temporary directory (rewritten if damaged);
+    the name carries a hash of the text, so two versions of it never share a file."""
+    digest = hashlib.sha256(text.encode()).hexdigest()[:12]
     path = os.path.join(tempfile.gettempdir(),
                         f'cover_planner_loopback_udp_{os.getuid()}_{digest}.xml')
     try:
         with open(path) as existing:
-            if existing.read() == LOOPBACK_UDP_PROFILE:
+            if existing.read() == text:
                 return path
     except OSError:
         pass
     with tempfile.NamedTemporaryFile('w', dir=os.path.dirname(path), delete=False) as out:
-        out.write(LOOPBACK_UDP_PROFILE)
+        out.write(text)
     os.replace(out.name, path)
     return path
 
 
-def participant_environment(environ: Mapping[str, str]) -> dict[str, str]:
-    """Variables to set before rclpy.init() so that the participant uses UDP, not shared memory."""
+def participant_environment(environ: Mapping[str, str],
+                            reception_priority: Optional[int] = None) -> dict[str, str]:
+    """Variables to set before rclpy.init() so that the participant uses UDP, not shared memory.
+
+    reception_priority: the reception threads' SCHED_FIFO priority under LOCALHOST (0: ordinary
+    scheduling); by default RECEPTION_PRIORITY if this process may use it, else 0.
+    """
     if environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') != 'rmw_fastrtps_cpp':
         return {}
     if any(name in environ for name in USER_CHOICES):
         return {}
     scope = discovery_range(environ)
     if scope == 'LOCALHOST':
-        chosen = {'FASTRTPS_DEFAULT_PROFILES_FILE': loopback_udp_profile(),
+        if reception_priority is None:
+            reception_priority = RECEPTION_PRIORITY if fifo_permitted(RECEPTION_PRIORITY) else 0
+        chosen = {'FASTRTPS_DEFAULT_PROFILES_FILE':
+                  loopback_udp_profile(profile_text(reception_priority)),
                   'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}
         if 'ROS_LOCALHOST_ONLY' in environ:
             # the deprecated ROS_LOCALHOST_ONLY=1 would put LOCALHOST (and shared memory)
