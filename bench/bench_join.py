@@ -13,7 +13,7 @@ Printed per round: the longest gap between receptions from the bystander's start
 after its kill, for each subscription, beside the longest gap of a quiet window before it.
 
 Run: .venv/bin/python bench/bench_join.py [--rounds 10] [--probe-transport default]
-[--reception-priority 0]
+[--reception-priority 0] [--hogs 2]
 (ROS_DOMAIN_ID 151, LOCALHOST discovery; about 6 s per round.)
 """
 from __future__ import annotations
@@ -22,6 +22,7 @@ import argparse
 import os
 import signal
 import statistics
+import subprocess
 import sys
 import tempfile
 import threading
@@ -56,6 +57,9 @@ def main() -> None:
                         'controller and the nodes-transport probe (0: ordinary scheduling; '
                         'default: as the nodes choose, dds_transport.RECEPTION_PRIORITY where '
                         'permitted)')
+    parser.add_argument('--hogs', type=int, default=0,
+                        help='busy-loop processes (ordinary scheduling) running throughout, '
+                        'to load both CPUs')
     args = parser.parse_args()
     os.environ.update(ROS_DOMAIN_ID=str(args.domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     clients_env = dict(os.environ, PYTHONUNBUFFERED='1')  # bystanders: default transport
@@ -87,8 +91,11 @@ def main() -> None:
     spinning = threading.Thread(target=executor.spin, daemon=True)
     spinning.start()
     rows = []
+    hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+            for _ in range(args.hogs)]
     try:
         time.sleep(3.0)
+        started = time.time()
         for _ in range(args.rounds):
             quiet = time.time()
             time.sleep(QUIET_S)
@@ -106,6 +113,8 @@ def main() -> None:
             rows.append({name: (max_gap(times, quiet, joined), max_gap(times, joined, end))
                          for name, times in arrivals.items()})
     finally:
+        for hog in hogs:
+            hog.kill()
         executor.shutdown()
         probe.destroy_node()
         rclpy.try_shutdown()
@@ -121,6 +130,15 @@ def main() -> None:
         print(f'{name:12s} quiet median {statistics.median(quiet):6.1f} max {max(quiet):6.1f} ms;'
               f' join median {statistics.median(join):6.1f} max {max(join):6.1f} ms; '
               f'join > 20 ms in {sum(j > 20 for j in join)}/{len(join)}')
+    for name, times in arrivals.items():
+        intervals = sorted((b - a) * 1e3 for a, b in zip(times, times[1:]) if a >= started)
+        print(f'{name:12s} reception interval p99 {percentile(intervals, 0.99):.2f} ms, p99.9 '
+              f'{percentile(intervals, 0.999):.2f} ms over {len(intervals)} samples'
+              f'{f" ({args.hogs} hogs)" if args.hogs else ""}')
+
+
+def percentile(ordered: list[float], q: float) -> float:
+    return ordered[min(int(q * len(ordered)), len(ordered) - 1)] if ordered else float('nan')
 
 
 if __name__ == '__main__':

@@ -61,6 +61,10 @@ _PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
 </profiles>
 """
 
+#: environment variable with the reception threads' SCHED_FIFO priority (0: ordinary threads);
+#: read before rclpy.init(), when no node parameter exists yet
+PRIORITY_VARIABLE = 'COVER_RECEPTION_PRIORITY'
+
 # Any of these means the user configures Fast DDS themselves.
 USER_CHOICES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE',
                 'FASTDDS_BUILTIN_TRANSPORTS', 'RMW_FASTRTPS_USE_QOS_FROM_XML')
@@ -128,12 +132,29 @@ def loopback_udp_profile(text: str) -> str:
     return path
 
 
+def chosen_priority(environ: Mapping[str, str]) -> int:
+    """The reception priority $COVER_RECEPTION_PRIORITY asks for, else RECEPTION_PRIORITY if
+    permitted, else 0."""
+    text = environ.get(PRIORITY_VARIABLE)
+    if text is None:
+        return RECEPTION_PRIORITY if fifo_permitted(RECEPTION_PRIORITY) else 0
+    try:
+        priority = int(text)
+    except ValueError:
+        priority = -1
+    if not 0 <= priority <= 99:
+        raise ValueError(f'{PRIORITY_VARIABLE} must be an integer from 0 (ordinary scheduling) '
+                         f'to 99, got {text!r}')
+    return priority
+
+
 def participant_environment(environ: Mapping[str, str],
                             reception_priority: Optional[int] = None) -> dict[str, str]:
     """Variables to set before rclpy.init() so that the participant uses UDP, not shared memory.
 
     reception_priority: the reception threads' SCHED_FIFO priority under LOCALHOST (0: ordinary
-    scheduling); by default RECEPTION_PRIORITY if this process may use it, else 0.
+    scheduling); by default $COVER_RECEPTION_PRIORITY, else RECEPTION_PRIORITY if this process
+    may use it, else 0. ValueError names a bad $COVER_RECEPTION_PRIORITY.
     """
     if environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') != 'rmw_fastrtps_cpp':
         return {}
@@ -142,7 +163,7 @@ def participant_environment(environ: Mapping[str, str],
     scope = discovery_range(environ)
     if scope == 'LOCALHOST':
         if reception_priority is None:
-            reception_priority = RECEPTION_PRIORITY if fifo_permitted(RECEPTION_PRIORITY) else 0
+            reception_priority = chosen_priority(environ)
         chosen = {'FASTRTPS_DEFAULT_PROFILES_FILE':
                   loopback_udp_profile(profile_text(reception_priority)),
                   'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}

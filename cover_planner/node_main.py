@@ -45,7 +45,10 @@ def run(node_class, args=None, *more_classes) -> None:
     # surface as an unrelated RuntimeError with a traceback
     # no Fast DDS shared memory: a peer SIGKILLed while holding its port's lock stalls
     # every writer to it for 1 s, GIL held (dds_transport.py)
-    os.environ.update(participant_environment(os.environ))
+    try:
+        os.environ.update(participant_environment(os.environ))
+    except ValueError as error:
+        _refuse(node_class, str(error))
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except (_rclpy.UnknownROSArgsError, _rclpy.RCLError) as error:

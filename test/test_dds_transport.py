@@ -66,6 +66,22 @@ def test_reception_threads_are_fifo_only_when_asked():
             assert profile.read() == profile_text(priority)
 
 
+@pytest.mark.parametrize('text, priority', [('0', 0), ('30', 30), (' 45 ', 45)])
+def test_the_environment_chooses_the_reception_priority(text, priority):
+    environ = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'COVER_RECEPTION_PRIORITY': text}
+    with open(participant_environment(environ)['FASTRTPS_DEFAULT_PROFILES_FILE']) as profile:
+        assert reception_threads(profile.read()) == \
+            ((os.SCHED_FIFO, priority) if priority else None)
+
+
+@pytest.mark.parametrize('text', ['high', '100', '-1', '', '4.5'])
+def test_a_bad_reception_priority_is_named(text):
+    environ = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'COVER_RECEPTION_PRIORITY': text}
+    with pytest.raises(ValueError, match=f'COVER_RECEPTION_PRIORITY must be an integer from 0 '
+                       rf'\(ordinary scheduling\) to 99, got {text!r}'):
+        participant_environment(environ)
+
+
 def test_reception_threads_stay_below_the_loops():
     from cover_planner.controller_node import PARAMS as CONTROLLER
     from cover_sim.sim_node import PARAMS as SIM

@@ -22,8 +22,9 @@ BIN = Path(sys.executable).parent
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'cover_planner.yaml'
 
 
-def start(name, *ros_args):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+def start(name, *ros_args, **environ):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               **environ)
     args = [str(BIN / name)] + (['--ros-args', *ros_args] if ros_args else [])
     return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True)
@@ -125,3 +126,13 @@ def test_ros_arguments_rcl_cannot_use_stop_the_node_with_one_clear_line(ros_args
     last = output.strip().splitlines()[-1]
     assert last.startswith('planner: refused to start: bad ROS arguments') and named in last
     assert 'Traceback' not in output, output
+
+
+@pytest.mark.parametrize('value', ['high', '100', '-1'])
+def test_a_bad_reception_priority_stops_the_node_with_one_clear_line(value):
+    process = start('controller', COVER_RECEPTION_PRIORITY=value)
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 2, output
+    assert output.strip() == ('controller: refused to start: COVER_RECEPTION_PRIORITY must be '
+                              'an integer from 0 (ordinary scheduling) to 99, got '
+                              f'{value!r}'), output
