@@ -19,7 +19,13 @@ from typing import NamedTuple, Optional
 NEGLIGIBLE = 1e-12
 #: a cubic's roots come from its closed form when its leading coefficient is at least
 #: this fraction of the largest, and are bracketed below it
-WELL_CONDITIONED = 1e-3
+WELL_CONDITIONED = 1e-4
+#: below this fraction the closed form's roots are off by up to ~1e-7 (at WELL_CONDITIONED)
+#: and get one Newton step on the cubic itself, which puts them at rounding level
+POLISHED = 1e-1
+#: a polishing step longer than this is not a correction of rounding (near a double root the
+#: slope vanishes) and is not taken
+POLISH_REACH = 1e-5
 #: Newton-bisection steps per bracketed root: 2-6 in practice, ~60 bisections at worst
 MAX_ROOT_STEPS = 64
 
@@ -56,22 +62,35 @@ def unit_roots(c0: float, c1: float = 0.0, c2: float = 0.0, c3: float = 0.0) -> 
     """Real roots in (0, 1) of c0 + c1 s + c2 s^2 + c3 s^3.
 
     Coefficients below NEGLIGIBLE times the largest lower the degree. Closed
-    forms (trigonometric or Cardano for the cubic); when c3 is below
-    WELL_CONDITIONED times the largest, dividing by it loses the roots in
-    (0, 1) (a relative 1e-7 put one 1.5e-3 off), so they are bracketed between
-    the cubic's extrema instead (_bracketed_roots).
+    forms (trigonometric or Cardano for the cubic); the smaller c3, the more of
+    the roots' digits dividing by it loses (a relative 1e-7 put one 1.5e-3 off,
+    1e-4 puts them 1e-7 off): below POLISHED times the largest they get one
+    Newton step, and below WELL_CONDITIONED they are bracketed between the
+    cubic's extrema instead (_bracketed_roots).
     """
     scale = max(abs(c0), abs(c1), abs(c2), abs(c3))
     tiny = NEGLIGIBLE * scale
     if abs(c3) > tiny:
-        if abs(c3) >= WELL_CONDITIONED * scale:
-            return [r for r in _cubic(c0 / c3, c1 / c3, c2 / c3) if 0.0 < r < 1.0]
-        return _bracketed_roots(c0, c1, c2, c3)
+        if abs(c3) < WELL_CONDITIONED * scale:
+            return _bracketed_roots(c0, c1, c2, c3)
+        roots = _cubic(c0 / c3, c1 / c3, c2 / c3)
+        if abs(c3) < POLISHED * scale:
+            roots = [_polished(r, c0, c1, c2, c3) for r in roots]
+        return [r for r in roots if 0.0 < r < 1.0]
     if abs(c2) > tiny:
         return [r for r in _quadratic(c0, c1, c2) if 0.0 < r < 1.0]
     if abs(c1) > tiny and 0.0 < -c0 / c1 < 1.0:
         return [-c0 / c1]
     return []
+
+
+def _polished(s: float, c0: float, c1: float, c2: float, c3: float) -> float:
+    """s after one Newton step on the cubic, unless the step exceeds POLISH_REACH."""
+    slope = c1 + s * (2.0 * c2 + s * 3.0 * c3)
+    if slope == 0.0:
+        return s
+    step = (c0 + s * (c1 + s * (c2 + s * c3))) / slope
+    return s - step if abs(step) <= POLISH_REACH else s
 
 
 def _bracketed_roots(c0: float, c1: float, c2: float, c3: float) -> list:
