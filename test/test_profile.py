@@ -8,7 +8,7 @@ from hypothesis import given, settings, strategies as st
 from cover_planner.optimal import optimal_profile, symmetric_profile
 from cover_planner.profile import Profile, paper_profile, peak_abs, quintic_hermite
 from cover_planner.motor import MotorParameters
-from cover_planner.phase import quartic_peak, unit_roots
+from cover_planner.phase import POLISHED, WELL_CONDITIONED, _bracketed_roots, quartic_peak, unit_roots
 
 MOVE = math.radians(120.0)
 
@@ -171,6 +171,23 @@ def test_unit_roots_of_nearly_quadratic_cubics(e1, e2, e3, exponent, sign):
         if 1e-6 < r < 1.0 - 1e-6 and abs(slope(r)) >= 1e-4 * scale and \
                 abs(value(r)) <= 1e-14 * scale:
             assert min((abs(f - r) for f in found), default=math.inf) <= 1e-9, (found, r)
+
+
+@settings(max_examples=300, deadline=None)
+@given(e1=coefficient, e2=coefficient, e3=coefficient,
+       exponent=st.floats(math.log10(WELL_CONDITIONED), math.log10(POLISHED)),
+       sign=st.sampled_from([-1.0, 1.0]))
+def test_polished_closed_form_roots_match_the_bracketed_ones(e1, e2, e3, exponent, sign):
+    """Between WELL_CONDITIONED and POLISHED the closed form's roots (off by up to 1e-7 at
+    the low end) are polished: they agree to 1e-12 with those bracketed between the cubic's
+    extrema, wherever the cubic's slope is at least 1e-4 of its scale."""
+    c0, c1, c2, c3 = _with_small_last(e1, e2, e3, exponent, sign)
+    scale = max(abs(c0), abs(c1), abs(c2), abs(c3))
+    slope = lambda s: c1 + s * (2.0 * c2 + s * 3.0 * c3)  # noqa: E731
+    found = unit_roots(c0, c1, c2, c3)
+    for r in _bracketed_roots(c0, c1, c2, c3):
+        if abs(slope(r)) >= 1e-4 * scale and 1e-6 < r < 1.0 - 1e-6:
+            assert min((abs(f - r) for f in found), default=math.inf) <= 1e-12, (found, r)
 
 
 @settings(max_examples=300, deadline=None)
