@@ -36,7 +36,7 @@ from typing import Callable, Optional
 import numpy as np
 from scipy import optimize
 
-from cover_planner.family import RATIO_RANGE, Shape, phase_times, shape_of, shortest_time
+from cover_planner.family import RATIO_RANGE, Shape, phase_times, shape_of
 from cover_planner.limits import Limits
 from cover_planner.profile import TIME_RESOLUTION, Profile, on_time_grid
 from cover_planner.motor import MotorParameters
@@ -120,7 +120,8 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
 
     def level(shape: Shape) -> float:
         # within the solver's tolerance: _fitted below settles the last digits
-        inside = shortest_time(shape, distance, others, motor) <= t3 * (1.0 + 1e-9)
+        inside = max(phase_times(shape, distance, others, motor, last or None)) <= \
+            t3 * (1.0 + 1e-9)
         return max(_unit_accelerations(shape)) if inside else math.inf
 
     candidates = [anchor] + [_slsqp(constraints, start, max(_unit_accelerations(start))
@@ -152,13 +153,30 @@ def _with_width_sum(x: np.ndarray, values: list, rows: list) -> tuple[np.ndarray
 
 def _fitted(shape: Shape, anchor: Shape, make: Callable[[Shape], Profile], limits: Limits,
             motor: MotorParameters) -> Profile:
-    """make(shape), or if its exact peaks exceed the limits, make of the point toward
-    anchor (whose profile fits) nearest to shape where they fit."""
-    blend = lambda w: Shape(*(a + w * (b - a) for a, b in zip(shape, anchor)))  # noqa
+    """make(shape), or if its exact peaks exceed the limits, make of the point toward anchor
+    (whose profile fits) nearest to shape where they fit.
+
+    SLSQP leaves its result a rounding error outside (the blend that fits is ~5e-9 of the
+    way): the crossing's linear estimate, doubled until it fits, is then as good as the
+    exact one (feasible_edge, 30 evaluations of the peaks), which is kept for a blend of
+    more than REFINED_BLEND.
+    """
+    blend = lambda w: Shape(*(a + w * (b - a) for a, b in zip(shape, anchor)))  # noqa: E731
     excess = lambda w: limits.worst(make(blend(w)).peaks(motor))[1] - 1.0  # noqa: E731
-    if excess(0.0) <= 0.0:
+    at_shape = excess(0.0)
+    if at_shape <= 0.0:
         return make(shape)
-    return make(blend(feasible_edge(excess, 1.0, 0.0)))
+    outside, weight = 0.0, at_shape / (at_shape - excess(1.0))
+    while excess(weight) > 0.0:
+        outside, weight = weight, min(2.0 * weight, 1.0)
+    if weight > REFINED_BLEND:
+        weight = feasible_edge(excess, weight, outside)
+    return make(blend(weight))
+
+
+#: a blend toward the anchor above this is refined to the exact crossing (below it, the
+#: shape moves by less than 1e-6 of the way and its peak acceleration by less than that)
+REFINED_BLEND = 1e-6
 
 
 def _slsqp(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
@@ -249,10 +267,17 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
     if not limits:
         raise ValueError('minimum time needs at least one limit')
     distance = abs(theta3 - theta0)
-    duration = lambda shape: shortest_time(shape, distance, limits, motor)  # noqa: E731
-    scale = duration(OPTIMAL_SHAPE)
-
     last: list = []
+    durations: dict = {}
+
+    def duration(shape: Shape) -> float:
+        # the starts are asked for three times; a guess from the last evaluation saves
+        # Newton steps (the answer is the same to 1e-13)
+        if shape not in durations:
+            durations[shape] = max(phase_times(shape, distance, limits, motor, last or None))
+        return durations[shape]
+
+    scale = duration(OPTIMAL_SHAPE)
 
     def constraints(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         gradients: list = []

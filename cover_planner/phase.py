@@ -20,8 +20,9 @@ NEGLIGIBLE = 1e-12
 #: a cubic's roots come from its closed form when its leading coefficient is at least
 #: this fraction of the largest, and are bracketed below it
 WELL_CONDITIONED = 1e-4
-#: below this fraction the closed form's roots are off by up to ~1e-7 (at WELL_CONDITIONED)
-#: and get one Newton step on the cubic itself, which puts them at rounding level
+#: below this fraction the closed form's roots are off by up to ~2e-7 (at WELL_CONDITIONED)
+#: and get two Newton steps on the cubic itself, which put them at rounding level (one left
+#: 4e-12 where the slope was small)
 POLISHED = 1e-1
 #: a polishing step longer than this is not a correction of rounding (near a double root the
 #: slope vanishes) and is not taken
@@ -64,9 +65,9 @@ def unit_roots(c0: float, c1: float = 0.0, c2: float = 0.0, c3: float = 0.0) -> 
     Coefficients below NEGLIGIBLE times the largest lower the degree. Closed
     forms (trigonometric or Cardano for the cubic); the smaller c3, the more of
     the roots' digits dividing by it loses (a relative 1e-7 put one 1.5e-3 off,
-    1e-4 puts them 1e-7 off): below POLISHED times the largest they get one
-    Newton step, and below WELL_CONDITIONED they are bracketed between the
-    cubic's extrema instead (_bracketed_roots).
+    1e-4 puts them 2e-7 off): below POLISHED times the largest they get two
+    Newton steps, and where those do not settle, or below WELL_CONDITIONED, the
+    roots are bracketed between the cubic's extrema instead (_bracketed_roots).
     """
     scale = max(abs(c0), abs(c1), abs(c2), abs(c3))
     tiny = NEGLIGIBLE * scale
@@ -75,7 +76,10 @@ def unit_roots(c0: float, c1: float = 0.0, c2: float = 0.0, c3: float = 0.0) -> 
             return _bracketed_roots(c0, c1, c2, c3)
         roots = _cubic(c0 / c3, c1 / c3, c2 / c3)
         if abs(c3) < POLISHED * scale:
-            roots = [_polished(r, c0, c1, c2, c3) for r in roots]
+            # only roots that may lie in (0, 1) matter
+            roots = [_polished(r, c0, c1, c2, c3) for r in roots if -0.01 < r < 1.01]
+            if None in roots:
+                return _bracketed_roots(c0, c1, c2, c3)
         return [r for r in roots if 0.0 < r < 1.0]
     if abs(c2) > tiny:
         return [r for r in _quadratic(c0, c1, c2) if 0.0 < r < 1.0]
@@ -84,13 +88,22 @@ def unit_roots(c0: float, c1: float = 0.0, c2: float = 0.0, c3: float = 0.0) -> 
     return []
 
 
-def _polished(s: float, c0: float, c1: float, c2: float, c3: float) -> float:
-    """s after one Newton step on the cubic, unless the step exceeds POLISH_REACH."""
-    slope = c1 + s * (2.0 * c2 + s * 3.0 * c3)
-    if slope == 0.0:
-        return s
-    step = (c0 + s * (c1 + s * (c2 + s * c3))) / slope
-    return s - step if abs(step) <= POLISH_REACH else s
+def _polished(s: float, c0: float, c1: float, c2: float, c3: float) -> Optional[float]:
+    """s after two Newton steps on the cubic, or None if they do not settle: a step longer
+    than POLISH_REACH, or a second step not far shorter than the first (the closed form
+    loses ~sqrt(eps) of its radius on roots that cluster, 10 % of a root of 7e-5)."""
+    previous = math.inf
+    for _ in range(2):
+        slope = c1 + s * (2.0 * c2 + s * 3.0 * c3)
+        if slope == 0.0:
+            return s
+        step = (c0 + s * (c1 + s * (c2 + s * c3))) / slope
+        if abs(step) > POLISH_REACH or \
+                abs(step) > 1e-3 * previous + 4.0 * _EPSILON * max(abs(s), 1.0):
+            return None
+        previous = abs(step)
+        s -= step
+    return s
 
 
 def _bracketed_roots(c0: float, c1: float, c2: float, c3: float) -> list:

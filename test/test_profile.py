@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from cover_planner.optimal import optimal_profile, symmetric_profile
 from cover_planner.profile import Profile, paper_profile, peak_abs, quintic_hermite
@@ -175,10 +175,13 @@ def test_unit_roots_of_nearly_quadratic_cubics(e1, e2, e3, exponent, sign):
 
 @settings(max_examples=300, deadline=None)
 @given(e1=coefficient, e2=coefficient, e3=coefficient,
-       exponent=st.floats(math.log10(WELL_CONDITIONED), math.log10(POLISHED)),
+       exponent=st.floats(math.log10(WELL_CONDITIONED), math.log10(POLISHED),
+                          exclude_max=True),
        sign=st.sampled_from([-1.0, 1.0]))
+@example(e1=0.0, e2=-0.0078125, e3=1.0, exponent=-4.0, sign=-1.0)  # one step left 4e-12
+@example(e1=0.0, e2=1e-4, e3=-1.0, exponent=-4.0, sign=-1.0)  # roots 0, 1e-4: closed form 10 % off
 def test_polished_closed_form_roots_match_the_bracketed_ones(e1, e2, e3, exponent, sign):
-    """Between WELL_CONDITIONED and POLISHED the closed form's roots (off by up to 1e-7 at
+    """Between WELL_CONDITIONED and POLISHED the closed form's roots (off by up to 2e-7 at
     the low end) are polished: they agree to 1e-12 with those bracketed between the cubic's
     extrema, wherever the cubic's slope is at least 1e-4 of its scale."""
     c0, c1, c2, c3 = _with_small_last(e1, e2, e3, exponent, sign)
