@@ -145,8 +145,7 @@ class Controller(Node):
     # trajectories ---------------------------------------------------------------------
     def _on_trajectory(self, message: JointTrajectory, info) -> None:
         published = info.get('source_timestamp', 0) if isinstance(info, dict) else 0
-        stamp = message.header.stamp
-        start = stamp.sec * 1_000_000_000 + stamp.nanosec if stamp.sec or stamp.nanosec else None
+        start = messages.stamp_ns(message.header.stamp) or None  # zero: start now
         with self._lock:
             self._take_feedback()
             try:

@@ -52,8 +52,12 @@ def joint_sample(message: JointState, joint_name: str) -> Optional[JointSample]:
     index = names.index(joint_name)
     position = float(message.position[index]) if index < len(message.position) else None
     velocity = float(message.velocity[index]) if index < len(message.velocity) else None
-    stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
-    return JointSample(position, velocity, stamp)
+    return JointSample(position, velocity, stamp_ns(message.header.stamp))
+
+
+def stamp_ns(stamp) -> int:
+    """A builtin_interfaces/Time as whole nanoseconds (exact, unlike seconds as a float)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def duration_msg(seconds: float) -> Duration:

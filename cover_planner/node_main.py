@@ -9,6 +9,8 @@ import threading
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+# rclpy raises these C-extension errors for --ros-args it cannot use and exports them nowhere
+# else; this is the one place the package reaches for them
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.signals import SignalHandlerOptions
@@ -51,9 +53,9 @@ def run(node_class, args=None, *more_classes) -> None:
         _refuse(node_class, str(error))
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except (_rclpy.UnknownROSArgsError, _rclpy.RCLError) as error:
+    except ROS_ARGUMENT_ERRORS as error:
         # --ros-args rcl cannot use: a missing --params-file, `-p name` without a value
-        _refuse(node_class, f'bad ROS arguments: {rcl_reason(error)}')
+        _refuse(node_class, bad_ros_arguments(error))
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
@@ -84,6 +86,15 @@ def _start(node_class):
 def _refuse(node_class, reason: str) -> None:
     sys.stderr.write(f'{node_class.__name__.lower()}: refused to start: {reason}\n')
     sys.exit(2)
+
+
+#: what rclpy raises for --ros-args it cannot use
+ROS_ARGUMENT_ERRORS = (_rclpy.UnknownROSArgsError, _rclpy.RCLError)
+
+
+def bad_ros_arguments(error: Exception) -> str:
+    """'bad ROS arguments: ' and rcl's reason."""
+    return f'bad ROS arguments: {rcl_reason(error)}'
 
 
 def rcl_reason(error: Exception) -> str:

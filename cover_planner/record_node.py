@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import Optional, Sequence
 
 from rclpy.exceptions import InvalidTopicNameException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.topic_endpoint_info import TopicEndpointInfo
@@ -24,7 +23,7 @@ from rclpy.validate_topic_name import validate_topic_name
 
 from cover_planner import messages
 from cover_planner.bag import BagError, BagWriter, OfferedQos
-from cover_planner.node_main import rcl_reason, run
+from cover_planner.node_main import ROS_ARGUMENT_ERRORS, bad_ros_arguments, run
 
 TIP_DEFLECTION_TOPIC = 'cover/tip_deflection'
 DEFAULT_TOPICS = (messages.JOINT_STATES_TOPIC, messages.VOLTAGE_TOPIC,
@@ -119,8 +118,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     argv = sys.argv if argv is None else ['cover-record', *argv]
     try:
         args = parse_args(remove_ros_args(argv)[1:])
-    except (_rclpy.UnknownROSArgsError, _rclpy.RCLError) as error:
-        sys.stderr.write(f'cover-record: bad ROS arguments: {rcl_reason(error)}\n')
+    except ROS_ARGUMENT_ERRORS as error:
+        sys.stderr.write(f'cover-record: {bad_ros_arguments(error)}\n')
         return 2
     for topic in args.topics:
         try:
