@@ -12,24 +12,14 @@ from __future__ import annotations
 
 import argparse
 import math
-import time
 
 import numpy as np
 
 from cover_planner.limits import Limits
 from cover_planner.plan import Method, PlanRequest, plan
+from timing import timed
 
 MOVE = math.radians(120.0)
-
-
-def timed(function, repeat: int) -> np.ndarray:
-    function()  # warm up
-    samples = np.empty(repeat)
-    for i in range(repeat):
-        start = time.perf_counter()
-        function()
-        samples[i] = time.perf_counter() - start
-    return samples
 
 
 def ruckig_case():

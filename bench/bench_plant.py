@@ -19,6 +19,7 @@ from scipy.linalg import expm
 from cover_planner.motor import MotorParameters
 from cover_planner.plant import Plant, motor_step
 from cover_planner.vibration import Mode
+from timing import timed
 
 STEPS = 2000
 
@@ -47,13 +48,7 @@ class NumpyMotor:
 
 
 def per_step_us(run, batches: int) -> np.ndarray:
-    run()  # warm up
-    samples = np.empty(batches)
-    for i in range(batches):
-        start = time.perf_counter()
-        run()
-        samples[i] = (time.perf_counter() - start) / STEPS * 1e6
-    return samples
+    return timed(run, batches) / STEPS * 1e6
 
 
 def cases():
