@@ -81,8 +81,11 @@ class Drive(Node):
         self.create_timer(0.01, self._publish_state)
 
     def _publish_state(self) -> None:
-        self._states.publish(JointState(name=['cover_joint'], position=[float(self.position)],
-                                        velocity=[0.0], effort=[0.0]))
+        # stamped: the planner refuses a joint state older than its state_timeout
+        state = JointState(name=['cover_joint'], position=[float(self.position)],
+                           velocity=[0.0], effort=[0.0])
+        state.header.stamp = self.get_clock().now().to_msg()
+        self._states.publish(state)
 
     def _on_trajectory(self, message: JointTrajectory) -> None:
         self.received += 1
