@@ -168,10 +168,11 @@ def _shape_gradient(shape: Shape, index: int, rho: float, d_rho: float, d_width:
     return gradient
 
 
-def shortest_time(shape: Shape, distance: float, limits: Limits,
-                  motor: MotorParameters) -> float:
-    """Least t3 at which the shape, moving |distance|, meets every limit (to rounding)."""
-    return max(phase_times(shape, distance, limits, motor))
+def shortest_time(shape: Shape, distance: float, limits: Limits, motor: MotorParameters,
+                  guesses: Optional[list] = None) -> float:
+    """Least t3 at which the shape, moving |distance|, meets every limit (to rounding);
+    guesses as for phase_times."""
+    return max(phase_times(shape, distance, limits, motor, guesses))
 
 
 #: derivative order of each kinematic limit

@@ -36,7 +36,7 @@ from typing import Callable, Optional
 import numpy as np
 from scipy import optimize
 
-from cover_planner.family import RATIO_RANGE, Shape, phase_times, shape_of
+from cover_planner.family import RATIO_RANGE, Shape, phase_times, shape_of, shortest_time
 from cover_planner.limits import Limits
 from cover_planner.profile import TIME_RESOLUTION, Profile, on_time_grid
 from cover_planner.motor import MotorParameters
@@ -120,8 +120,7 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
 
     def level(shape: Shape) -> float:
         # within the solver's tolerance: _fitted below settles the last digits
-        inside = max(phase_times(shape, distance, others, motor, last or None)) <= \
-            t3 * (1.0 + 1e-9)
+        inside = shortest_time(shape, distance, others, motor, last) <= t3 * (1.0 + 1e-9)
         return max(_unit_accelerations(shape)) if inside else math.inf
 
     candidates = [anchor] + [_slsqp(constraints, start, max(_unit_accelerations(start))
@@ -274,7 +273,7 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
         # the starts are asked for three times; a guess from the last evaluation saves
         # Newton steps (the answer is the same to 1e-13)
         if shape not in durations:
-            durations[shape] = max(phase_times(shape, distance, limits, motor, last or None))
+            durations[shape] = shortest_time(shape, distance, limits, motor, last)
         return durations[shape]
 
     scale = duration(OPTIMAL_SHAPE)
