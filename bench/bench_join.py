@@ -7,8 +7,9 @@ dds_transport, as node_main.run applies it), twice on one participant: reliable 
 effort, and keeps each sample's DDS reception time (not when its executor got to it). Both
 keep 1,000 samples: with the controller's depth of 1, samples that arrive while this
 process's executor is busy are replaced before it takes them, and their reception times are
-lost, which shows as gaps that the transport never had. Each round starts a bystander (test/deployment_clients.py:
-subscribes joint_states and the voltage), SIGKILLs it 1.5 s after it receives, and waits 1 s.
+lost, which shows as gaps that the transport never had. Each round starts a bystander
+(test/deployment_clients.py: subscribes joint_states and the voltage), SIGKILLs it 1.5 s
+after it receives, and waits 1 s.
 Printed per round: the longest gap between receptions from the bystander's start to 1 s
 after its kill, for each subscription, beside the longest gap of a quiet window before it.
 
@@ -28,6 +29,8 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
 
@@ -131,14 +134,10 @@ def main() -> None:
               f' join median {statistics.median(join):6.1f} max {max(join):6.1f} ms; '
               f'join > 20 ms in {sum(j > 20 for j in join)}/{len(join)}')
     for name, times in arrivals.items():
-        intervals = sorted((b - a) * 1e3 for a, b in zip(times, times[1:]) if a >= started)
-        print(f'{name:12s} reception interval p99 {percentile(intervals, 0.99):.2f} ms, p99.9 '
-              f'{percentile(intervals, 0.999):.2f} ms over {len(intervals)} samples'
-              f'{f" ({args.hogs} hogs)" if args.hogs else ""}')
-
-
-def percentile(ordered: list[float], q: float) -> float:
-    return ordered[min(int(q * len(ordered)), len(ordered) - 1)] if ordered else float('nan')
+        intervals = [(b - a) * 1e3 for a, b in zip(times, times[1:]) if a >= started]
+        p99, p999 = np.percentile(intervals, [99.0, 99.9])
+        print(f'{name:12s} reception interval p99 {p99:.2f} ms, p99.9 {p999:.2f} ms over '
+              f'{len(intervals)} samples{f" ({args.hogs} hogs)" if args.hogs else ""}')
 
 
 if __name__ == '__main__':

@@ -7,7 +7,8 @@ realtime); this process subscribes joint_states with the controller's QoS and tr
 one and times, from the new process's `ready` log line, its first sample here. Two
 participant profiles are measured in one run, one after the other (Fast DDS reads its
 profile file once per process, so each has a probe process of its own): the package's
-(dds_transport.LOOPBACK_UDP_PROFILE) and the same without its discovery_config, which
+(dds_transport.profile_text, as the nodes choose it here) and the same without its
+discovery_config, which
 leaves Fast DDS's defaults (5 initial announcements 100 ms apart, then one every 3 s).
 
 Run: .venv/bin/python bench/bench_rediscovery.py [--rounds 10]
@@ -38,7 +39,7 @@ NO_DISCOVERY_CONFIG = re.compile(r'\s*<discovery_config>.*?</discovery_config>',
 
 def profiles() -> dict[str, str]:
     """Name -> profile file: the package's, and the same with Fast DDS's discovery defaults."""
-    package = dds_transport.LOOPBACK_UDP_PROFILE
+    package = dds_transport.profile_text(dds_transport.chosen_priority(os.environ))
     defaults = NO_DISCOVERY_CONFIG.sub('', package)
     if defaults == package:
         print('note: the package profile has no discovery_config; both rows are the same')
