@@ -7,9 +7,9 @@ import xml.etree.ElementTree as ElementTree
 
 import pytest
 
-from cover_planner.dds_transport import (RECEPTION_PRIORITY, fifo_permitted,
-                                         loopback_udp_profile, participant_environment,
-                                         profile_text)
+from cover_planner.dds_transport import (PRIORITY_VARIABLE, RECEPTION_PRIORITY, USER_CHOICES,
+                                         fifo_permitted, loopback_udp_profile,
+                                         participant_environment, profile_text)
 
 NAMESPACE = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
 DOMAIN = 146
@@ -134,8 +134,7 @@ def start_participant(prefix: list) -> tuple[str, list]:
     """Run PARTICIPANT under LOCALHOST with no Fast DDS choice of the user's; its log and the
     (policy, priority) of each reception thread."""
     environ = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    for name in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE',
-                 'FASTDDS_BUILTIN_TRANSPORTS', 'RMW_FASTRTPS_USE_QOS_FROM_XML'):
+    for name in USER_CHOICES + (PRIORITY_VARIABLE,):
         environ.pop(name, None)
     run = subprocess.run([*prefix, sys.executable, '-c', PARTICIPANT], env=environ,
                          capture_output=True, text=True, timeout=60)

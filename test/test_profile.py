@@ -8,7 +8,8 @@ from hypothesis import example, given, settings, strategies as st
 from cover_planner.optimal import optimal_profile, symmetric_profile
 from cover_planner.profile import Profile, paper_profile, peak_abs, quintic_hermite
 from cover_planner.motor import MotorParameters
-from cover_planner.phase import POLISHED, WELL_CONDITIONED, _bracketed_roots, quartic_peak, unit_roots
+from cover_planner.phase import (POLISHED, WELL_CONDITIONED, _bracketed_roots, quartic_peak,
+                                 unit_roots)
 
 MOVE = math.radians(120.0)
 
@@ -179,7 +180,8 @@ def test_unit_roots_of_nearly_quadratic_cubics(e1, e2, e3, exponent, sign):
                           exclude_max=True),
        sign=st.sampled_from([-1.0, 1.0]))
 @example(e1=0.0, e2=-0.0078125, e3=1.0, exponent=-4.0, sign=-1.0)  # one step left 4e-12
-@example(e1=0.0, e2=1e-4, e3=-1.0, exponent=-4.0, sign=-1.0)  # roots 0, 1e-4: closed form 10 % off
+# roots 0 and 1e-4: the closed form is 10 % off, the polish does not settle, bracketing
+@example(e1=0.0, e2=1e-4, e3=-1.0, exponent=-4.0, sign=-1.0)
 def test_polished_closed_form_roots_match_the_bracketed_ones(e1, e2, e3, exponent, sign):
     """Between WELL_CONDITIONED and POLISHED the closed form's roots (off by up to 2e-7 at
     the low end) are polished: they agree to 1e-12 with those bracketed between the cubic's
