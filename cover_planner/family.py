@@ -80,6 +80,8 @@ def unit_motion(ratio: float):
 
 
 _RATIO_DERIVATIVES = motion_coefficients(1.0, 0.0, 1.0)
+#: a Newton step in y this small (relative) is the last one taken
+SETTLED_STEP = 1e-8
 
 
 def _motor_time(g1, g2, dg1, dg2, a: float, b: float, bound: float,
@@ -89,12 +91,14 @@ def _motor_time(g1, g2, dg1, dg2, a: float, b: float, bound: float,
 
     Newton's method in y with the slope at the argmax s, from 1 / guess if given
     (a nearby shape's answer: one or two steps then), else from the smaller of the
-    values at which either term alone reaches the bound; the derivatives follow by
-    implicit differentiation at the root (the argmax moves to second order only).
+    values at which either term alone reaches the bound. It ends with a step shorter
+    than SETTLED_STEP of y, which leaves y ~1e-16 off and is not evaluated again. The
+    derivatives follow by implicit differentiation at the root (the argmax moves to
+    second order only).
     """
     p = [a * c for c in g1[1:]]
     q = [b * c for c in g2[1:]] + [0.0]
-    if guess is not None:
+    if guess is not None and 0.0 < guess < math.inf:
         y = 1.0 / guess
     else:
         y = min(bound / max(quartic_peak(*p)[0], 1e-300),
@@ -106,9 +110,12 @@ def _motor_time(g1, g2, dg1, dg2, a: float, b: float, bound: float,
         if slope <= 0.0:
             y *= 0.5 if value > bound else 2.0
             continue
-        if abs(bound - value) <= 1e-13 * bound:
+        step = (bound - value) / slope
+        if abs(step) <= SETTLED_STEP * y:
+            # Newton converges quadratically here: after this step y is off by ~step^2
+            y += step
             break
-        y = max(y + (bound - value) / slope, 0.5 * y)
+        y = max(y + step, 0.5 * y)
     t = 1.0 / y
     # dt = -t^2 dy and dy = -dG / slope, with G = sign (y a g1 + y^2 b g2) at s
     scale = t * t / slope
@@ -121,12 +128,19 @@ def phase_times(shape: Shape, distance: float, limits: Limits, motor: MotorParam
     """Least t3 at which each phase, moving |distance| in the shape, meets each limit:
     [accel phase's per limit..., decel phase's per limit...], Limits.items() order.
 
-    guesses: the same list for a nearby shape, to start the root finding from.
+    guesses: the same list for a nearby shape, to start the root finding from (an
+    entry that is not a positive number is not used).
     gradients: if given, filled with each time's derivatives in the four shape
     parameters. A phase's velocity is rho g1(s), its acceleration rho / width g2(s)
     and its jerk rho / width^2 g3(s) (units of d / t3^k), with rho = shape.velocity.
+    A shape that covers no distance (rho infinite) takes infinitely long.
     """
     rho = shape.velocity
+    if rho == math.inf:
+        count = 2 * len(limits.items())
+        if gradients is not None:
+            gradients.extend([0.0] * 4 for _ in range(count))
+        return [math.inf] * count
     times = []
     for index, (width, ratio, sign) in enumerate(shape.phases()):
         (g1, g2, g3), (dg1, dg2, dg3) = unit_motion(ratio)

@@ -105,7 +105,7 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
     last: list = []
 
     def constraints(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        shape = Shape(*(float(v) for v in x[:4]))
+        shape = _evaluated_shape(x)
         gradients: list = []
         accelerations = [t * t for t in phase_times(shape, 1.0, UNIT_ACCELERATION, motor,
                                                     gradients=gradients)]
@@ -123,8 +123,9 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
         inside = shortest_time(shape, distance, others, motor, last) <= t3 * (1.0 + 1e-9)
         return max(_unit_accelerations(shape)) if inside else math.inf
 
-    candidates = [anchor] + [_slsqp(constraints, start, max(_unit_accelerations(start))
-                                    / OPTIMAL_PEAK_FACTOR) for start in (OPTIMAL_SHAPE, anchor)]
+    candidates = [anchor] + _searched(
+        constraints, (OPTIMAL_SHAPE, anchor),
+        lambda start: max(_unit_accelerations(start)) / OPTIMAL_PEAK_FACTOR)
     found = min(candidates, key=level)
     profile = _fitted(found, anchor, lambda z: z.profile(theta0, theta3, t3), others, motor)
     return (profile if fits(profile, limits, motor) else None), fastest
@@ -142,6 +143,15 @@ def slowed_down(profile: Profile, t3: float) -> Profile:
 def _unit_accelerations(shape: Shape) -> list:
     """Peak |acceleration| of each phase for a unit move in unit time."""
     return [t * t for t in phase_times(shape, 1.0, UNIT_ACCELERATION, MotorParameters())]
+
+
+def _evaluated_shape(x: np.ndarray) -> Shape:
+    """The shape at SLSQP's point x[:4], its widths scaled down to a sum of 1 if they
+    exceed it: SLSQP steps across its linear constraint at times, and a shape wider than
+    its duration covers no distance (infinite times); the constraint brings it back."""
+    widths = float(x[0]) + float(x[1])
+    scale = 1.0 / widths if widths > 1.0 else 1.0
+    return Shape(float(x[0]) * scale, float(x[1]) * scale, float(x[2]), float(x[3]))
 
 
 def _with_width_sum(x: np.ndarray, values: list, rows: list) -> tuple[np.ndarray, np.ndarray]:
@@ -179,11 +189,10 @@ REFINED_BLEND = 1e-6
 
 
 def _slsqp(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
-           start: Shape, level: float) -> Shape:
+           start: Shape, level: float, box: tuple = (RATIO_RANGE, RATIO_RANGE)) -> Shape:
     """Least level x[4] over shapes x[:4] with constraints(x)[0] >= 0 (SLSQP), from start;
-    constraints(x)[1] is their Jacobian."""
-    low, high = RATIO_RANGE
-    bounds = [(1e-3, 1.0), (1e-3, 1.0), (low, high), (low, high), (0.0, None)]
+    constraints(x)[1] is their Jacobian, box the (accel, decel) ratio ranges."""
+    bounds = [(1e-3, 1.0), (1e-3, 1.0), *box, (0.0, None)]
     memo: dict = {}
 
     def evaluate(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -197,7 +206,7 @@ def _slsqp(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
                                jac=lambda x: _LEVEL_GRADIENT, method='SLSQP', bounds=bounds,
                                constraints=[{'type': 'ineq', 'fun': lambda x: evaluate(x)[0],
                                              'jac': lambda x: evaluate(x)[1]}],
-                               options={'ftol': 1e-10, 'maxiter': 60})
+                               options={'ftol': SEARCH_TOLERANCE, 'maxiter': 60})
     if not np.all(np.isfinite(result.x)):
         return start
     x = np.clip(result.x[:4], [b[0] for b in bounds[:4]], [b[1] for b in bounds[:4]])
@@ -205,6 +214,30 @@ def _slsqp(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
 
 
 _LEVEL_GRADIENT = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
+SEARCH_TOLERANCE = 1e-10
+
+#: A unit phase's acceleration has the slope 60 (ratio - 3/5) where it reaches 0 at the
+#: cruise end, so above 3/5 the velocity overshoots a11. Any peak that involves the
+#: velocity (velocity, voltage, torque) then moves from inside the phase to its end, and
+#: the phase's shortest time has a kink in the ratio at 3/5, on which SLSQP stalls (0.1 %
+#: short of the minimum in 1 random case in 10). The searches run in each box it splits
+#: the two ratios into, where the kink is a bound.
+RATIO_KINK = 0.6
+RATIO_BOXES = tuple((accel, decel) for accel in ((RATIO_RANGE[0], RATIO_KINK),
+                                                 (RATIO_KINK, RATIO_RANGE[1]))
+                    for decel in ((RATIO_RANGE[0], RATIO_KINK), (RATIO_KINK, RATIO_RANGE[1])))
+
+
+def _searched(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+              starts: tuple, level: Callable[[Shape], float]) -> list:
+    """The SLSQP result from each start, moved into each ratio box (RATIO_BOXES)."""
+    found = []
+    for (accel, decel) in RATIO_BOXES:
+        for start in starts:
+            start = start._replace(accel_ratio=min(max(start.accel_ratio, accel[0]), accel[1]),
+                                   decel_ratio=min(max(start.decel_ratio, decel[0]), decel[1]))
+            found.append(_slsqp(constraints, start, level(start), (accel, decel)))
+    return found
 
 
 def feasible_edge(excess: Callable[[float], float], inside: float, outside: float) -> float:
@@ -280,13 +313,12 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
 
     def constraints(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         gradients: list = []
-        last[:] = phase_times(Shape(*(float(v) for v in x[:4])), distance, limits, motor,
-                              last, gradients)
+        last[:] = phase_times(_evaluated_shape(x), distance, limits, motor, last, gradients)
         rows = [[-g / scale for g in gradient] + [1.0] for gradient in gradients]
         return _with_width_sum(x, [x[4] - t / scale for t in last], rows)
 
     starts = (OPTIMAL_SHAPE, ASYMMETRIC_SHAPE)
-    best = min([*starts, *(_slsqp(constraints, s, duration(s) / scale) for s in starts)],
+    best = min([*starts, *_searched(constraints, starts, lambda s: duration(s) / scale)],
                key=duration)
     make = lambda t3: best.profile(theta0, theta3, t3)  # noqa: E731
     return make(shortest_duration(make, duration(best), limits, motor))

@@ -69,18 +69,25 @@ def unit_roots(c0: float, c1: float = 0.0, c2: float = 0.0, c3: float = 0.0) -> 
     Newton steps, and where those do not settle, or below WELL_CONDITIONED, the
     roots are bracketed between the cubic's extrema instead (_bracketed_roots).
     """
-    scale = max(abs(c0), abs(c1), abs(c2), abs(c3))
+    lead = abs(c3)
+    scale = max(abs(c0), abs(c1), abs(c2), lead)
     tiny = NEGLIGIBLE * scale
-    if abs(c3) > tiny:
-        if abs(c3) < WELL_CONDITIONED * scale:
+    if lead > tiny:
+        if lead < WELL_CONDITIONED * scale:
             return _bracketed_roots(c0, c1, c2, c3)
         roots = _cubic(c0 / c3, c1 / c3, c2 / c3)
-        if abs(c3) < POLISHED * scale:
+        if lead >= POLISHED * scale:
+            return [r for r in roots if 0.0 < r < 1.0]
+        inside = []
+        for root in roots:
             # only roots that may lie in (0, 1) matter
-            roots = [_polished(r, c0, c1, c2, c3) for r in roots if -0.01 < r < 1.01]
-            if None in roots:
-                return _bracketed_roots(c0, c1, c2, c3)
-        return [r for r in roots if 0.0 < r < 1.0]
+            if -0.01 < root < 1.01:
+                root = _polished(root, c0, c1, c2, c3)
+                if root is None:
+                    return _bracketed_roots(c0, c1, c2, c3)
+                if 0.0 < root < 1.0:
+                    inside.append(root)
+        return inside
     if abs(c2) > tiny:
         return [r for r in _quadratic(c0, c1, c2) if 0.0 < r < 1.0]
     if abs(c1) > tiny and 0.0 < -c0 / c1 < 1.0:
@@ -92,18 +99,21 @@ def _polished(s: float, c0: float, c1: float, c2: float, c3: float) -> Optional[
     """s after two Newton steps on the cubic, or None if they do not settle: a step longer
     than POLISH_REACH, or a second step not far shorter than the first (the closed form
     loses ~sqrt(eps) of its radius on roots that cluster, 10 % of a root of 7e-5)."""
-    previous = math.inf
-    for _ in range(2):
-        slope = c1 + s * (2.0 * c2 + s * 3.0 * c3)
-        if slope == 0.0:
-            return s
-        step = (c0 + s * (c1 + s * (c2 + s * c3))) / slope
-        if abs(step) > POLISH_REACH or \
-                abs(step) > 1e-3 * previous + 4.0 * _EPSILON * max(abs(s), 1.0):
-            return None
-        previous = abs(step)
-        s -= step
-    return s
+    slope = c1 + s * (2.0 * c2 + s * 3.0 * c3)
+    if slope == 0.0:
+        return s
+    first = (c0 + s * (c1 + s * (c2 + s * c3))) / slope
+    if abs(first) > POLISH_REACH:
+        return None
+    s -= first
+    slope = c1 + s * (2.0 * c2 + s * 3.0 * c3)
+    if slope == 0.0:
+        return s
+    step = (c0 + s * (c1 + s * (c2 + s * c3))) / slope
+    if abs(step) > POLISH_REACH or \
+            abs(step) > 1e-3 * abs(first) + 4.0 * _EPSILON * max(abs(s), 1.0):
+        return None
+    return s - step
 
 
 def _bracketed_roots(c0: float, c1: float, c2: float, c3: float) -> list:

@@ -1,9 +1,11 @@
 """Min-time and fixed-time with limits against an independent search of the whole family.
 
-The oracle is a multi-start Nelder-Mead over the four free parameters of eq. 10-17
-(t1, t3 - t2, theta1 and the cruise velocity, asymmetric and unrestricted; for
-min-time the duration too), with an exact penalty on the limits, scored by
-Profile.peaks alone; the product must never be worse than it by more than 1e-4.
+The oracles search the four free parameters of eq. 10-17 (t1, t3 - t2, theta1 and
+the cruise velocity, asymmetric and unrestricted), scored by Profile.peaks alone:
+for min-time, differential evolution looks for any member within the limits in
+1e-4 less time; for fixed time, a multi-start Nelder-Mead with an exact penalty on
+the limits looks for a lower peak acceleration. The product must never be worse
+than either by more than 1e-4.
 """
 import math
 
@@ -59,26 +61,34 @@ def random_cases(kind, count, seed):
 
 CASES = [case for kind, seed in (('voltage', 1), ('torque', 2), ('velocity', 3))
          for case in random_cases(kind, 2, seed)]
+#: random cases (wider ranges, jerk and acceleration too) where a search that ignored the
+#: kink of the phase times at ratio 3/5 (optimal.RATIO_KINK) stopped 1e-4 to 3e-2 short
+KINKED = [(5.829676, Limits(voltage=5.450907, torque=0.492396)),
+          (4.578006, Limits(velocity=23.025394, voltage=8.814715, torque=1.27)),
+          (2.748191, Limits(acceleration=198.529317, jerk=39180.126621, voltage=3.416517)),
+          (3.836784, Limits(voltage=3.923742, torque=1.800578)),
+          (2.834815, Limits(acceleration=377.771156, jerk=49757.001397, voltage=4.47943)),
+          (6.053097, Limits(acceleration=563.010645, jerk=77615.535457, voltage=14.113679))]
 
 
-@pytest.mark.parametrize('move, limits', CASES)
+@pytest.mark.parametrize('move, limits', CASES + KINKED)
 def test_min_time_is_never_worse_than_a_free_search(move, limits):
+    """No member of the family meets the limits in 1e-4 less time: a global search
+    (differential evolution, which the kinks of the peaks do not stop) finds none."""
     found = minimum_time(0.0, move, limits, MOTOR)
     assert limits.worst(found.peaks(MOTOR))[1] <= 1.0
-    guess = found.t3
-
-    def penalised(x):
-        # the duration (in units of guess) is the fifth free parameter
-        excess = worst(x[:4], move, x[4] * guess, limits) - 1.0 if x[4] > 0 else math.inf
-        return x[4] * (1 + 1e3 * max(excess, 0.0))
-
-    oracle = nelder_mead(penalised, [(*start, 1.05) for start in STARTS]) * guess
-    assert found.t3 <= oracle * (1 + 1e-4), (found.t3, oracle)
+    shorter = found.t3 / (1 + 1e-4)
+    least = optimize.differential_evolution(
+        lambda x: worst(x, move, shorter, limits) if x[0] + x[1] <= 1 else 10.0,
+        [(0.01, 1.0), (0.01, 1.0), (0.0, 1.0), (1.0, 3.0)], seed=0, tol=1e-10, maxiter=300,
+        popsize=20, polish=False).fun
+    assert least > 1.0, (found.t3, least)
 
 
-@pytest.mark.parametrize('move, limits', CASES)
-def test_fixed_time_with_limits_is_never_worse_than_a_free_search(move, limits):
-    t3 = round(minimum_time(0.0, move, limits, MOTOR).t3 * 1.15, 6)
+@pytest.mark.parametrize('move, limits, slack', [(*case, 1.15) for case in CASES + KINKED] +
+                         [(*case, 1.05) for case in KINKED])
+def test_fixed_time_with_limits_is_never_worse_than_a_free_search(move, limits, slack):
+    t3 = round(minimum_time(0.0, move, limits, MOTOR).t3 * slack, 6)
     found = best_within_limits(0.0, move, t3, limits, MOTOR)
     assert found is not None and found.t3 == t3
     assert limits.worst(found.peaks(MOTOR))[1] <= 1.0
