@@ -88,19 +88,22 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
     four shape parameters and an acceleration level, with every phase's
     acceleration below the level and every phase's shortest time under the
     other limits (family.phase_times) within t3, from the closed-form optimum
-    and the minimum-time shape. A result a rounding error outside its limits
-    moves toward the minimum-time shape until its exact peaks fit
-    (feasible_edge).
+    and an anchor, a shape that meets them at t3: ASYMMETRIC_SHAPE where it
+    does, else the minimum-time shape (computed only then, or to say that t3
+    is too short). A result a rounding error outside its limits moves toward
+    the anchor until its exact peaks fit (feasible_edge).
     """
     others = limits.without('acceleration')
     best = optimal_profile(theta0, theta3, t3)
     if fits(best, others, motor):
         return (best if fits(best, limits, motor) else None), None
-    fastest = minimum_time(theta0, theta3, others, motor)
-    if fastest.t3 > t3:
-        return None, fastest
     distance = abs(theta3 - theta0)
-    anchor = shape_of(fastest)
+    anchor, fastest = _anchor(theta0, theta3, t3, others, motor), None
+    if anchor is None:
+        fastest = minimum_time(theta0, theta3, others, motor)
+        if fastest.t3 > t3:
+            return None, fastest
+        anchor = shape_of(fastest)
 
     last: list = []
 
@@ -129,6 +132,15 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
     found = min(candidates, key=level)
     profile = _fitted(found, anchor, lambda z: z.profile(theta0, theta3, t3), others, motor)
     return (profile if fits(profile, limits, motor) else None), fastest
+
+
+def _anchor(theta0: float, theta3: float, t3: float, limits: Limits,
+            motor: MotorParameters) -> Optional[Shape]:
+    """ASYMMETRIC_SHAPE if its profile of duration t3 meets the limits exactly (the search
+    needs one shape that does), else None (the minimum-time shape is then the anchor)."""
+    if fits(ASYMMETRIC_SHAPE.profile(theta0, theta3, t3), limits, motor):
+        return ASYMMETRIC_SHAPE
+    return None
 
 
 def slowed_down(profile: Profile, t3: float) -> Profile:
@@ -206,7 +218,7 @@ def _slsqp(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
                                jac=lambda x: _LEVEL_GRADIENT, method='SLSQP', bounds=bounds,
                                constraints=[{'type': 'ineq', 'fun': lambda x: evaluate(x)[0],
                                              'jac': lambda x: evaluate(x)[1]}],
-                               options={'ftol': SEARCH_TOLERANCE, 'maxiter': 60})
+                               options={'ftol': 1e-10, 'maxiter': 60})
     if not np.all(np.isfinite(result.x)):
         return start
     x = np.clip(result.x[:4], [b[0] for b in bounds[:4]], [b[1] for b in bounds[:4]])
@@ -214,7 +226,6 @@ def _slsqp(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
 
 
 _LEVEL_GRADIENT = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
-SEARCH_TOLERANCE = 1e-10
 
 #: A unit phase's acceleration has the slope 60 (ratio - 3/5) where it reaches 0 at the
 #: cruise end, so above 3/5 the velocity overshoots a11. Any peak that involves the
@@ -226,6 +237,12 @@ RATIO_KINK = 0.6
 RATIO_BOXES = tuple((accel, decel) for accel in ((RATIO_RANGE[0], RATIO_KINK),
                                                  (RATIO_KINK, RATIO_RANGE[1]))
                     for decel in ((RATIO_RANGE[0], RATIO_KINK), (RATIO_KINK, RATIO_RANGE[1])))
+
+
+def _box_of(shape: Shape) -> tuple:
+    """The ratio box (RATIO_BOXES) the shape is in, the lower one at the kink."""
+    return tuple((RATIO_RANGE[0], RATIO_KINK) if ratio <= RATIO_KINK else
+                 (RATIO_KINK, RATIO_RANGE[1]) for ratio in (shape.accel_ratio, shape.decel_ratio))
 
 
 def _searched(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
@@ -293,8 +310,9 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
 
     SLSQP over the four shape parameters and a duration that every phase's
     shortest time under every limit (family.phase_times) stays below, from the
-    closed-form optimum and an asymmetric start; the exact shortest time of the
-    best shape on the nanosecond grid is the answer.
+    closed-form optimum and an asymmetric start in each ratio box (RATIO_BOXES),
+    and once more from the best result; the exact shortest time of the best
+    shape on the nanosecond grid is the answer.
     """
     if not limits:
         raise ValueError('minimum time needs at least one limit')
@@ -320,6 +338,10 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
     starts = (OPTIMAL_SHAPE, ASYMMETRIC_SHAPE)
     best = min([*starts, *_searched(constraints, starts, lambda s: duration(s) / scale)],
                key=duration)
+    # SLSQP can stop early where a phase's peak changes its argmax (1e-5 short in 2 random
+    # cases in 200); run again from there, with a fresh Hessian, it reaches the minimum
+    again = _slsqp(constraints, best, duration(best) / scale, _box_of(best))
+    best = min(best, again, key=duration)
     make = lambda t3: best.profile(theta0, theta3, t3)  # noqa: E731
     return make(shortest_duration(make, duration(best), limits, motor))
 

@@ -235,7 +235,8 @@ def quadratic_peak(j0: float, j1: float, j2: float) -> tuple[float, float, float
 
 def phase_peaks(distance: float, w: float, h: float, sign: float, gain: float,
                 time_constant: float, inertia: float, damping: float,
-                mirror: Optional[PhasePeaks] = None) -> PhasePeaks:
+                mirror: Optional[PhasePeaks] = None, motion: Optional[tuple] = None
+                ) -> PhasePeaks:
     """Exact peaks of one phase; sign is +1 for acceleration, -1 for deceleration.
 
     Voltage (eq. 24 solved for u) and torque (eq. 21) are the motor's linear
@@ -243,9 +244,11 @@ def phase_peaks(distance: float, w: float, h: float, sign: float, gain: float,
     Velocity and acceleration vanish together at s = 0; acceleration
     s (1 - s)(alpha + beta s) has its one inner velocity extremum at -alpha/beta.
     mirror: the peaks of a phase with the same distance, w and h and the other
-    sign, whose velocity, acceleration and jerk peaks are this one's.
+    sign, whose velocity, acceleration and jerk peaks are this one's; motion: its
+    motion_coefficients(distance, w, h), if they are at hand.
     """
-    (_, _, v2, v3, v4), (_, a1, a2, a3), (j0, j1, j2) = motion_coefficients(distance, w, h)
+    (_, _, v2, v3, v4), (_, a1, a2, a3), (j0, j1, j2) = \
+        motion or motion_coefficients(distance, w, h)
     kv, ka = 1.0 / gain, sign * time_constant / gain
     voltage = quartic_peak(ka * a1, kv * v2 + ka * a2, kv * v3 + ka * a3, kv * v4)[0]
     kv, ka = damping, sign * inertia

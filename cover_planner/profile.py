@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from cover_planner.motor import MotorParameters
-from cover_planner.phase import peak_of, phase_peaks
+from cover_planner.phase import motion_coefficients, peak_of, phase_peaks
 
 #: derivative orders sampled by Profile.sample
 ORDERS = ('position', 'velocity', 'acceleration', 'jerk')
@@ -182,10 +182,13 @@ class Profile:
         constants = (motor.gain, motor.time_constant, motor.inertia, motor.damping)
         accel_phase = (self.theta1 - self.theta0, v * self.t1, self.t1)
         decel_phase = (self.theta3 - self.theta2, v * decel_width, decel_width)
-        accel = phase_peaks(*accel_phase, 1.0, *constants)
-        # mirror-image phases (the closed-form optimum) share their kinematic peaks
-        decel = phase_peaks(*decel_phase, -1.0, *constants,
-                            mirror=accel if decel_phase == accel_phase else None)
+        motion = motion_coefficients(*accel_phase)
+        accel = phase_peaks(*accel_phase, 1.0, *constants, motion=motion)
+        # mirror-image phases (the closed-form optimum) share their motion and its peaks
+        if decel_phase == accel_phase:
+            decel = phase_peaks(*decel_phase, -1.0, *constants, mirror=accel, motion=motion)
+        else:
+            decel = phase_peaks(*decel_phase, -1.0, *constants)
         peaks = Peaks(*map(max, accel, decel))
         self.__dict__['_peaks'] = (motor, peaks)
         return peaks
