@@ -106,6 +106,8 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
         anchor = shape_of(fastest)
 
     last: list = []
+    # the search aims a little inside t3, so that its result's exact peaks fit (below)
+    target = t3 * (1.0 - SEARCH_MARGIN)
 
     def constraints(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         shape = _evaluated_shape(x)
@@ -116,9 +118,9 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
                 for a, gradient in zip(accelerations, gradients)]
         gradients = []
         last[:] = phase_times(shape, distance, others, motor, last, gradients)
-        rows += [[-g / t3 for g in gradient] + [0.0] for gradient in gradients]
+        rows += [[-g / target for g in gradient] + [0.0] for gradient in gradients]
         values = [x[4] - a / OPTIMAL_PEAK_FACTOR for a in accelerations] + \
-            [1.0 - t / t3 for t in last]
+            [1.0 - t / target for t in last]
         return _with_width_sum(x, values, rows)
 
     def level(shape: Shape) -> float:
@@ -127,7 +129,7 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
         return max(_unit_accelerations(shape)) if inside else math.inf
 
     candidates = [anchor] + _searched(
-        constraints, (OPTIMAL_SHAPE, anchor),
+        constraints, tuple(dict.fromkeys((OPTIMAL_SHAPE, ASYMMETRIC_SHAPE, anchor))),
         lambda start: max(_unit_accelerations(start)) / OPTIMAL_PEAK_FACTOR)
     found = min(candidates, key=level)
     profile = _fitted(found, anchor, lambda z: z.profile(theta0, theta3, t3), others, motor)
@@ -195,6 +197,11 @@ def _fitted(shape: Shape, anchor: Shape, make: Callable[[Shape], Profile], limit
     return make(blend(weight))
 
 
+#: fixed time with limits searches for shapes within t3 (1 - SEARCH_MARGIN): SLSQP's result
+#: is then inside t3 by more than its rounding (6e-10), where it sat a rounding error
+#: outside, and the way to the anchor can first climb at a kink (9 % more acceleration
+#: once). It costs 4e-9 of the peak acceleration, and a binding limit binds to 2e-9.
+SEARCH_MARGIN = 2e-9
 #: a blend toward the anchor above this is refined to the exact crossing (below it, the
 #: shape moves by less than 1e-6 of the way and its peak acceleration by less than that)
 REFINED_BLEND = 1e-6
@@ -214,11 +221,24 @@ def _slsqp(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
             memo[key] = constraints(x)
         return memo[key]
 
+    levels: list = []
+
+    def stop_when_stalled(intermediate_result: optimize.OptimizeResult) -> None:
+        # at a kink of the phase times SLSQP can creep on for 40 iterations and more by
+        # less than rounding: stop it once feasible and STALLED iterations gained nothing
+        # (scipy passes the iterate as an OptimizeResult to a parameter of this name)
+        levels.append(float(intermediate_result.fun))
+        if len(levels) > STALLED and \
+                levels[-STALLED - 1] - levels[-1] <= 1e-13 * abs(levels[-1]) and \
+                float(evaluate(intermediate_result.x)[0].min()) >= -1e-13:
+            raise StopIteration
+
     result = optimize.minimize(lambda x: x[4], np.array([*start, level]),
                                jac=lambda x: _LEVEL_GRADIENT, method='SLSQP', bounds=bounds,
                                constraints=[{'type': 'ineq', 'fun': lambda x: evaluate(x)[0],
                                              'jac': lambda x: evaluate(x)[1]}],
-                               options={'ftol': 1e-10, 'maxiter': 60})
+                               options={'ftol': 1e-10, 'maxiter': 60},
+                               callback=stop_when_stalled)
     if not np.all(np.isfinite(result.x)):
         return start
     x = np.clip(result.x[:4], [b[0] for b in bounds[:4]], [b[1] for b in bounds[:4]])
@@ -226,6 +246,8 @@ def _slsqp(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
 
 
 _LEVEL_GRADIENT = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
+#: SLSQP iterations without progress after which a feasible search ends
+STALLED = 6
 
 #: A unit phase's acceleration has the slope 60 (ratio - 3/5) where it reaches 0 at the
 #: cruise end, so above 3/5 the velocity overshoots a11. Any peak that involves the
@@ -247,13 +269,17 @@ def _box_of(shape: Shape) -> tuple:
 
 def _searched(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
               starts: tuple, level: Callable[[Shape], float]) -> list:
-    """The SLSQP result from each start, moved into each ratio box (RATIO_BOXES)."""
+    """The SLSQP result from each start, moved into each ratio box (RATIO_BOXES), and from
+    ACCELERATION_LIMITED_SHAPE in the box it lies in."""
     found = []
-    for (accel, decel) in RATIO_BOXES:
-        for start in starts:
-            start = start._replace(accel_ratio=min(max(start.accel_ratio, accel[0]), accel[1]),
-                                   decel_ratio=min(max(start.decel_ratio, decel[0]), decel[1]))
-            found.append(_slsqp(constraints, start, level(start), (accel, decel)))
+    for box in RATIO_BOXES:
+        (accel_low, accel_high), (decel_low, decel_high) = box
+        moved = [start._replace(accel_ratio=min(max(start.accel_ratio, accel_low), accel_high),
+                                decel_ratio=min(max(start.decel_ratio, decel_low), decel_high))
+                 for start in starts]
+        if _box_of(ACCELERATION_LIMITED_SHAPE) == box:
+            moved.append(ACCELERATION_LIMITED_SHAPE)
+        found += [_slsqp(constraints, start, level(start), box) for start in moved]
     return found
 
 
@@ -352,3 +378,9 @@ OPTIMAL_SHAPE = Shape(0.5, 0.5, 1.0 / OPTIMAL_VELOCITY_RATIO, 1.0 / OPTIMAL_VELO
 UNIT_ACCELERATION = Limits(acceleration=1.0)
 #: a shorter deceleration phase that overshoots a11 a little: where voltage binds
 ASYMMETRIC_SHAPE = Shape(0.35, 0.45, 0.6, 0.7)
+#: (1 - ratio) times a unit phase's peak acceleration, the time a phase under an acceleration
+#: limit loses against cruising, is least at this ratio; with a torque limit the least time
+#: has both phases near it, a local minimum apart from the one at the kink (RATIO_KINK)
+ACCELERATION_LIMITED_RATIO = (14.0 - math.sqrt(6.0)) / 20.0
+ACCELERATION_LIMITED_SHAPE = Shape(0.25, 0.25, ACCELERATION_LIMITED_RATIO,
+                                   ACCELERATION_LIMITED_RATIO)

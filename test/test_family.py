@@ -85,8 +85,18 @@ def test_min_time_is_never_worse_than_a_free_search(move, limits):
     assert least > 1.0, (found.t3, least)
 
 
+#: random cases close to the shortest time where the search's result sat a rounding error
+#: outside the voltage limit and the way to the anchor climbed first (3-9 % more acceleration)
+TIGHT = [(5.490755059281011, Limits(acceleration=891.010699526636, jerk=78619.31132204265,
+                                    voltage=19.94419870283121)),
+         (4.069365894759042, Limits(acceleration=954.9959351664832, jerk=73920.89106015448,
+                                    voltage=11.571550719551603)),
+         (2.2416293636831797, Limits(acceleration=986.7249328106708, jerk=94681.15630998893,
+                                     voltage=13.029854976155926))]
+
+
 @pytest.mark.parametrize('move, limits, slack', [(*case, 1.15) for case in CASES + KINKED] +
-                         [(*case, 1.05) for case in KINKED])
+                         [(*case, 1.05) for case in KINKED] + [(*case, 1.03) for case in TIGHT])
 def test_fixed_time_with_limits_is_never_worse_than_a_free_search(move, limits, slack):
     t3 = round(minimum_time(0.0, move, limits, MOTOR).t3 * slack, 6)
     found = best_within_limits(0.0, move, t3, limits, MOTOR)
