@@ -129,7 +129,7 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
         return max(_unit_accelerations(shape)) if inside else math.inf
 
     candidates = [anchor] + _searched(
-        constraints, tuple(dict.fromkeys((OPTIMAL_SHAPE, ASYMMETRIC_SHAPE, anchor))),
+        constraints, (OPTIMAL_SHAPE, anchor),
         lambda start: max(_unit_accelerations(start)) / OPTIMAL_PEAK_FACTOR)
     found = min(candidates, key=level)
     profile = _fitted(found, anchor, lambda z: z.profile(theta0, theta3, t3), others, motor)
