@@ -81,8 +81,10 @@ def best_within_limits(theta0: float, theta3: float, t3: float, limits: Limits,
 
 
 def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
-                    motor: MotorParameters) -> tuple[Optional[Profile], Optional[Profile]]:
-    """best_within_limits, and the minimum-time profile if it had to be computed.
+                    motor: MotorParameters, extra_starts: tuple = ()
+                    ) -> tuple[Optional[Profile], Optional[Profile]]:
+    """best_within_limits, and the minimum-time profile if it had to be computed;
+    extra_starts are shapes the search starts from too (bench_family's wider search).
 
     The least peak acceleration within the other limits at t3: SLSQP over the
     four shape parameters and an acceleration level, with every phase's
@@ -100,7 +102,7 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
     distance = abs(theta3 - theta0)
     anchor, fastest = _anchor(theta0, theta3, t3, others, motor), None
     if anchor is None:
-        fastest = minimum_time(theta0, theta3, others, motor)
+        fastest = minimum_time(theta0, theta3, others, motor, extra_starts)
         if fastest.t3 > t3:
             return None, fastest
         anchor = shape_of(fastest)
@@ -129,7 +131,7 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
         return max(_unit_accelerations(shape)) if inside else math.inf
 
     candidates = [anchor] + _searched(
-        constraints, (OPTIMAL_SHAPE, anchor),
+        constraints, (OPTIMAL_SHAPE, anchor, *extra_starts),
         lambda start: max(_unit_accelerations(start)) / OPTIMAL_PEAK_FACTOR)
     found = min(candidates, key=level)
     profile = _fitted(found, anchor, lambda z: z.profile(theta0, theta3, t3), others, motor)
@@ -279,7 +281,8 @@ def _searched(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
                  for start in starts]
         if _box_of(ACCELERATION_LIMITED_SHAPE) == box:
             moved.append(ACCELERATION_LIMITED_SHAPE)
-        found += [_slsqp(constraints, start, level(start), box) for start in moved]
+        found += [_slsqp(constraints, start, level(start), box)
+                  for start in dict.fromkeys(moved)]
     return found
 
 
@@ -330,9 +333,9 @@ def shortest_duration(make: Callable[[float], Profile], estimate: float, limits:
 
 
 def minimum_time(theta0: float, theta3: float, limits: Limits,
-                 motor: MotorParameters) -> Profile:
+                 motor: MotorParameters, extra_starts: tuple = ()) -> Profile:
     """Shortest profile of the four-parameter family within every limit ("open as fast
-    as possible").
+    as possible"); extra_starts are shapes the search starts from too.
 
     SLSQP over the four shape parameters and a duration that every phase's
     shortest time under every limit (family.phase_times) stays below, from the
@@ -361,7 +364,7 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
         rows = [[-g / scale for g in gradient] + [1.0] for gradient in gradients]
         return _with_width_sum(x, [x[4] - t / scale for t in last], rows)
 
-    starts = (OPTIMAL_SHAPE, ASYMMETRIC_SHAPE)
+    starts = (OPTIMAL_SHAPE, ASYMMETRIC_SHAPE, *extra_starts)
     best = min([*starts, *_searched(constraints, starts, lambda s: duration(s) / scale)],
                key=duration)
     # SLSQP can stop early where a phase's peak changes its argmax (1e-5 short in 2 random
