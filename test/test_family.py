@@ -172,3 +172,26 @@ def test_grid_rounding_keeps_each_phase_ratio_and_moves_peaks_smoothly(shape):
     smallest_width = min(shape.accel_width, shape.decel_width) * t3
     steps = np.abs(np.diff(worst))
     assert steps.max() <= 4 * 1e-9 / smallest_width
+
+
+def test_phase_times_ignore_guesses_that_are_not_numbers():
+    """A NaN time seeded the next shape's Newton steps and max() then skipped the NaN
+    voltage time: the shape looked 40 % faster than it is."""
+    shape, move = Shape(0.5, 0.5, 0.6, 0.6), 6.053097248954565
+    limits = Limits(acceleration=563.0106448416457, jerk=77615.53545743132,
+                    voltage=14.113678960237563)
+    cold = phase_times(shape, move, limits, MOTOR)
+    for guess in (math.nan, math.inf, -1.0, 0.0):
+        assert phase_times(shape, move, limits, MOTOR, [guess] * len(cold)) == \
+            pytest.approx(cold, rel=1e-12)
+    assert shortest_time(shape, move, limits, MOTOR, [math.nan] * len(cold)) == \
+        pytest.approx(0.4238331892538482, rel=1e-9)
+
+
+def test_a_shape_that_covers_no_distance_takes_forever():
+    """Widths of 1 and ratios of 0.4 and 0.6 leave no distance for the cruise velocity
+    to cover (a point SLSQP may try): every time is infinite, none is NaN."""
+    limits = Limits(velocity=10.0, voltage=10.0)
+    gradients = []
+    times = phase_times(Shape(1.0, 1.0, 0.4, 0.6), 1.0, limits, MOTOR, gradients=gradients)
+    assert times == [math.inf] * 4 and len(gradients) == 4
