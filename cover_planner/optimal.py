@@ -254,19 +254,18 @@ STALLED = 6
 #: A unit phase's acceleration has the slope 60 (ratio - 3/5) where it reaches 0 at the
 #: cruise end, so above 3/5 the velocity overshoots a11. Any peak that involves the
 #: velocity (velocity, voltage, torque) then moves from inside the phase to its end, and
-#: the phase's shortest time has a kink in the ratio at 3/5, on which SLSQP stalls (0.1 %
-#: short of the minimum in 1 random case in 10). The searches run in each box it splits
-#: the two ratios into, where the kink is a bound.
+#: the phase's shortest time has a kink in the ratio at 3/5, on which SLSQP stalls (0.1-2 %
+#: short of the best in 1 random case in 10). The searches run in each box it splits the
+#: two ratios into, where the kink is a bound.
 RATIO_KINK = 0.6
-RATIO_BOXES = tuple((accel, decel) for accel in ((RATIO_RANGE[0], RATIO_KINK),
-                                                 (RATIO_KINK, RATIO_RANGE[1]))
-                    for decel in ((RATIO_RANGE[0], RATIO_KINK), (RATIO_KINK, RATIO_RANGE[1])))
+_RATIO_HALVES = ((RATIO_RANGE[0], RATIO_KINK), (RATIO_KINK, RATIO_RANGE[1]))
+RATIO_BOXES = tuple((accel, decel) for accel in _RATIO_HALVES for decel in _RATIO_HALVES)
 
 
 def _box_of(shape: Shape) -> tuple:
     """The ratio box (RATIO_BOXES) the shape is in, the lower one at the kink."""
-    return tuple((RATIO_RANGE[0], RATIO_KINK) if ratio <= RATIO_KINK else
-                 (RATIO_KINK, RATIO_RANGE[1]) for ratio in (shape.accel_ratio, shape.decel_ratio))
+    return tuple(_RATIO_HALVES[ratio > RATIO_KINK]
+                 for ratio in (shape.accel_ratio, shape.decel_ratio))
 
 
 def _searched(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
@@ -350,8 +349,8 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
     durations: dict = {}
 
     def duration(shape: Shape) -> float:
-        # the starts are asked for three times; a guess from the last evaluation saves
-        # Newton steps (the answer is the same to 1e-13)
+        # a shape is asked for more than once (the scale, a start's level, the choice of
+        # the best); a guess from the last evaluation saves Newton steps (same to 1e-13)
         if shape not in durations:
             durations[shape] = shortest_time(shape, distance, limits, motor, last)
         return durations[shape]
@@ -368,7 +367,7 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
     best = min([*starts, *_searched(constraints, starts, lambda s: duration(s) / scale)],
                key=duration)
     # SLSQP can stop early where a phase's peak changes its argmax (1e-5 short in 2 random
-    # cases in 200); run again from there, with a fresh Hessian, it reaches the minimum
+    # cases in 300); run again from there, with a fresh Hessian, it reaches the minimum
     again = _slsqp(constraints, best, duration(best) / scale, _box_of(best))
     best = min(best, again, key=duration)
     make = lambda t3: best.profile(theta0, theta3, t3)  # noqa: E731

@@ -99,21 +99,18 @@ def _polished(s: float, c0: float, c1: float, c2: float, c3: float) -> Optional[
     """s after two Newton steps on the cubic, or None if they do not settle: a step longer
     than POLISH_REACH, or a second step not far shorter than the first (the closed form
     loses ~sqrt(eps) of its radius on roots that cluster, 10 % of a root of 7e-5)."""
-    slope = c1 + s * (2.0 * c2 + s * 3.0 * c3)
-    if slope == 0.0:
-        return s
-    first = (c0 + s * (c1 + s * (c2 + s * c3))) / slope
-    if abs(first) > POLISH_REACH:
-        return None
-    s -= first
-    slope = c1 + s * (2.0 * c2 + s * 3.0 * c3)
-    if slope == 0.0:
-        return s
-    step = (c0 + s * (c1 + s * (c2 + s * c3))) / slope
-    if abs(step) > POLISH_REACH or \
-            abs(step) > 1e-3 * abs(first) + 4.0 * _EPSILON * max(abs(s), 1.0):
-        return None
-    return s - step
+    previous = math.inf
+    for _ in range(2):
+        slope = c1 + s * (2.0 * c2 + s * 3.0 * c3)
+        if slope == 0.0:
+            return s
+        step = (c0 + s * (c1 + s * (c2 + s * c3))) / slope
+        if abs(step) > POLISH_REACH or \
+                abs(step) > 1e-3 * previous + 4.0 * _EPSILON * max(abs(s), 1.0):
+            return None
+        previous = abs(step)
+        s -= step
+    return s
 
 
 def _bracketed_roots(c0: float, c1: float, c2: float, c3: float) -> list:
