@@ -24,6 +24,9 @@ def loop():
     loop.publisher = loop.client.create_publisher(JointTrajectory, messages.TRAJECTORY_TOPIC,
                                                   messages.LATCHED)
     loop.run_for(0.05)
+    # the controller's latched startup status ('waiting for a trajectory', idle) reached the
+    # client after the first refusal had been counted once in CI: the tests count after it
+    assert loop.spin_until(lambda: loop.client.recording.statuses, 10.0)
     yield loop
     loop.close()
 
