@@ -22,7 +22,7 @@ from trajectory_msgs.msg import JointTrajectory
 from cover_planner import messages
 from cover_planner.control import DERIVATIVES, OK, ControlLaw, ControlSettings
 from cover_planner.motor import MotorParameters
-from cover_planner.node_main import WarnOnce, run
+from cover_planner.node_main import NodeLog, WarnOnce, run
 from cover_planner.node_params import Param, Settings
 from cover_planner.pid import PidGains
 from cover_planner.polling import Polled, RealtimeLoop, ignore, take_all
@@ -75,11 +75,12 @@ class Controller(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('controller', **kwargs)
+        self._log = NodeLog(self.get_logger())
         self._lock = threading.Lock()  # the law is used by the control thread and callbacks
         self._simulated = bool(self.get_parameter('use_sim_time').value)
         self._law = ControlLaw(realtime=not self._simulated, started=time.time_ns())
         self._timer = None
-        self._warn_once = WarnOnce(self.get_logger())
+        self._warn_once = WarnOnce(self._log)
         self.settings = Settings(self, PARAMS, self._apply)
         self._voltage = self.create_publisher(Float64, messages.VOLTAGE_TOPIC, messages.NEWEST)
         self._status = self.create_publisher(DiagnosticStatus, messages.STATUS_TOPIC,
@@ -90,19 +91,17 @@ class Controller(Node):
         self.create_subscription(JointTrajectory, messages.TRAJECTORY_TOPIC,
                                  self._on_trajectory, messages.LATCHED)
         self._publish_status(OK, 'waiting for a trajectory', self._law.status_values())
-        # also warms rclpy's logging, whose first call per process scans every module
-        # (inspect.getmodule): tens of ms that must not land inside the first motion
         values = self.settings.values
-        self.get_logger().info(f'ready: {values["rate_hz"]:g} Hz, kp {values["kp"]:.4g}, '
-                               f'ki {values["ki"]:.4g}, kd {values["kd"]:.4g}, '
-                               f'feedforward {values["feedforward"]}, '
-                               f'{"simulated" if self._simulated else "realtime"} time')
+        self._log.info(f'ready: {values["rate_hz"]:g} Hz, kp {values["kp"]:.4g}, '
+                       f'ki {values["ki"]:.4g}, kd {values["kd"]:.4g}, '
+                       f'feedforward {values["feedforward"]}, '
+                       f'{"simulated" if self._simulated else "realtime"} time')
         self._loop = None
         if not self._simulated:
             # realtime: one tick per period boundary of the monotonic clock
             self._loop = RealtimeLoop('control', lambda: round(self._law.settings.period * 1e9),
                                       self._tick, self.context, self.settings['thread_priority'],
-                                      self.get_logger().warning)
+                                      self._log.warning)
 
     def _apply(self, values: dict[str, Any]) -> None:
         settings = control_settings(values)
@@ -160,9 +159,9 @@ class Controller(Node):
     def _report(self, events: list[tuple[str, str, dict]]) -> None:
         for level, text, values in events:
             if level == OK:
-                self.get_logger().info(text)
+                self._log.info(text)
             else:
-                self.get_logger().error(text)
+                self._log.error(text)
             self._publish_status(level, text, values)
 
     def _publish_status(self, level: str, text: str, values: dict) -> None:

@@ -10,12 +10,41 @@ import threading
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 # rclpy raises these C-extension errors for --ros-args it cannot use and exports them nowhere
-# else; this is the one place the package reaches for them
+# else, and its logger's own call into rcutils is there too: this is the one place the
+# package reaches for them
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.logging import LoggingSeverity
 from rclpy.signals import SignalHandlerOptions
 
 from cover_planner.dds_transport import participant_environment
+
+
+class NodeLog:
+    """A node logger's info, warning and error lines, made by the rcutils call that rclpy's
+    logger makes (the same console line, /rosout message and level filter), without the
+    caller lookup it runs first on every call: inspect.getframeinfo, four times, reading
+    source files. That took 0.2 ms a line in a loop and 0.7 ms (median) in a served request,
+    most of the planner's service callback; the caller's frame here is sys._getframe's."""
+
+    def __init__(self, logger) -> None:
+        self._logger = logger
+
+    def info(self, text: str) -> None:
+        self._log(LoggingSeverity.INFO, text)
+
+    def warning(self, text: str) -> None:
+        self._log(LoggingSeverity.WARN, text)
+
+    def error(self, text: str) -> None:
+        self._log(LoggingSeverity.ERROR, text)
+
+    def _log(self, severity: LoggingSeverity, text: str) -> None:
+        name = self._logger.name
+        if _rclpy.rclpy_logging_logger_is_enabled_for(name, severity):
+            caller = sys._getframe(2)
+            _rclpy.rclpy_logging_rcutils_log(severity, name, text, caller.f_code.co_name,
+                                             caller.f_code.co_filename, caller.f_lineno)
 
 
 class WarnOnce:

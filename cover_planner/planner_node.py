@@ -18,7 +18,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from cover_planner import messages
 from cover_planner.limits import Limits
-from cover_planner.node_main import run
+from cover_planner.node_main import NodeLog, run
 from cover_planner.node_params import Param, Settings
 from cover_planner.plan import Method, PlanRequest
 from cover_planner.plan_cache import PlanCache, rest_moves
@@ -73,13 +73,15 @@ class Planner(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('planner', **kwargs)
+        self._log = NodeLog(self.get_logger())
         self._position: Optional[float] = None
         self._velocity = 0.0
         self._stamp = 0  # ns, of the newest joint state
         self._motion_state = 'idle'
         self._pending_until = None  # published, not yet confirmed by the controller
-        self._plans = PlanCache()
+        self._plans = PlanCache(render=messages.to_message)
         self._plan_ahead = None  # the one-shot timer that plans the rest moves ahead
+        self._fixed: dict[str, Any] = {}  # the PlanRequest fields the settings fix
         self.settings = Settings(self, PARAMS, self._apply)
         self._publisher = self.create_publisher(JointTrajectory, messages.TRAJECTORY_TOPIC,
                                                 messages.LATCHED)
@@ -91,32 +93,35 @@ class Planner(Node):
                             lambda request, response: self._serve('open', response))
         self.create_service(Trigger, messages.CLOSE_SERVICE,
                             lambda request, response: self._serve('close', response))
-        # also warms rclpy's logging (its first call scans every module: tens of ms)
-        self.get_logger().info(f'ready: open {self.settings["open_position"]:.6g} rad, '
-                               f'closed {self.settings["closed_position"]:.6g} rad')
+        self._log.info(f'ready: open {self.settings["open_position"]:.6g} rad, '
+                       f'closed {self.settings["closed_position"]:.6g} rad')
 
     def _apply(self, values: dict[str, Any]) -> None:
         """Check new settings (ValueError refuses them), and have the open and close moves
         planned ahead for them just after the parameter call has returned: planning in
         it held set_parameters for ~30 ms (up to 69 ms) when a mode changed
         (bench/bench_parameters.py)."""
-        self._check(values)
+        fixed = self._check(values)
         if self._plan_ahead is not None:
             self.destroy_timer(self._plan_ahead)
-        self._plan_ahead = self.create_timer(0.0, lambda: self._prepare(values))
+        self._plan_ahead = self.create_timer(0.0, lambda: self._prepare(values, fixed))
+        self._fixed = fixed
 
-    def _prepare(self, values: dict[str, Any]) -> None:
+    def _prepare(self, values: dict[str, Any], fixed: dict[str, Any]) -> None:
         """Plan the rest moves ahead (a request before this is planned when it comes)."""
         self.destroy_timer(self._plan_ahead)
         self._plan_ahead = None
         self._plans.prepare(rest_moves(values['open_position'], values['closed_position'],
-                                       lambda start, target: _request(values, start, target)),
-                            values['sample_period'])
+                                       lambda start, target: PlanRequest(start, target,
+                                                                         **fixed)),
+                            values['sample_period'], values['joint_name'])
 
     @staticmethod
-    def _check(values: dict[str, Any]) -> None:
-        """Refuse settings that could never plan (ValueError names the value)."""
-        _limits(values)
+    def _check(values: dict[str, Any]) -> dict[str, Any]:
+        """Refuse settings that could never plan (ValueError names the value); return the
+        PlanRequest fields they fix (all but start and target), built once here rather
+        than on every request."""
+        limits = _limits(values)
         if values['open_position'] == values['closed_position']:
             raise ValueError(f'open_position and closed_position are both '
                              f'{values["open_position"]!r} rad')
@@ -125,7 +130,8 @@ class Planner(Node):
         if 0.0 < values['sample_period'] < MIN_SAMPLE_PERIOD:
             raise ValueError(f'sample_period must be 0 or >= {MIN_SAMPLE_PERIOD:g} s (the control '
                              f'period), got {values["sample_period"]!r}')
-        _vibration(values)
+        return dict(duration=values['duration'], method=Method(values['method']), b=values['b'],
+                    limits=limits, min_time=values['min_time'], **_vibration(values))
 
     def _take_joint_states(self) -> None:
         name = self.settings['joint_name']
@@ -151,9 +157,9 @@ class Planner(Node):
         # rclpy ties a severity to each call site: one call per severity
         text = f'cover/{request}: {response.message}'
         if response.success:
-            self.get_logger().info(text)
+            self._log.info(text)
         else:
-            self.get_logger().warning(text)
+            self._log.warning(text)
         return response
 
     def _plan_and_publish(self, target_name: str) -> tuple[bool, str]:
@@ -174,22 +180,16 @@ class Planner(Node):
         if abs(target - self._position) <= values['goal_tolerance']:
             return False, (f'already at {target_name} {target:.6g} rad (measured '
                            f'{self._position:.6g} rad)')
-        planned = self._plans.plan(_request(values, self._position, target),
-                                   values['sample_period'])
+        planned = self._plans.plan(PlanRequest(self._position, target, **self._fixed),
+                                   values['sample_period'], values['joint_name'])
         result = planned.result
         if not result.ok:
             return False, result.message
-        self._publisher.publish(messages.to_message(planned.points, values['joint_name']))
+        self._publisher.publish(planned.message)
         # busy until the controller reports on it, or the motion would have ended
         self._pending_until = self.get_clock().now() + Duration(
             seconds=planned.points.duration + PENDING_GRACE)
         return True, result.message
-
-
-def _request(values: dict[str, Any], start: float, target: float) -> PlanRequest:
-    return PlanRequest(start=start, target=target, duration=values['duration'],
-                       method=Method(values['method']), b=values['b'],
-                       limits=_limits(values), min_time=values['min_time'], **_vibration(values))
 
 
 def _limits(values: dict[str, Any]) -> Limits:

@@ -23,7 +23,7 @@ from rclpy.validate_topic_name import validate_topic_name
 
 from cover_planner import messages
 from cover_planner.bag import BagError, BagWriter, OfferedQos
-from cover_planner.node_main import ROS_ARGUMENT_ERRORS, bad_ros_arguments, run
+from cover_planner.node_main import ROS_ARGUMENT_ERRORS, NodeLog, bad_ros_arguments, run
 
 TIP_DEFLECTION_TOPIC = 'cover/tip_deflection'
 DEFAULT_TOPICS = (messages.JOINT_STATES_TOPIC, messages.VOLTAGE_TOPIC,
@@ -65,6 +65,7 @@ class Recorder(Node):
 
     def __init__(self, bag: BagWriter, topics: Sequence[str], **node_options) -> None:
         super().__init__('cover_record', **node_options)
+        self._log = NodeLog(self.get_logger())
         self._bag = bag
         self._pending = [self.resolve_topic_name(t) for t in topics]
         self.counts: dict[str, int] = {}
@@ -91,12 +92,12 @@ class Recorder(Node):
             self._bag.add_topic(topic, msgtype, [offered(p) for p in publishers])
             cls = message_class(msgtype)
         except (BagError, ImportError, AttributeError) as error:
-            self.get_logger().error(f'not recording {topic}: {error}')
+            self._log.error(f'not recording {topic}: {error}')
             return
         self.counts[topic] = 0
         self.create_subscription(cls, topic, lambda data, topic=topic: self._store(topic, data),
                                  matched_qos(publishers), raw=True)
-        self.get_logger().info(f'recording {topic} ({msgtype})')
+        self._log.info(f'recording {topic} ({msgtype})')
 
     def _store(self, topic: str, data: bytes) -> None:
         self._bag.write(topic, self.get_clock().now().nanoseconds, data)

@@ -25,7 +25,7 @@ from std_msgs.msg import Float64
 
 from cover_planner import messages
 from cover_planner.motor import MotorParameters
-from cover_planner.node_main import WarnOnce, run
+from cover_planner.node_main import NodeLog, WarnOnce, run
 from cover_planner.node_params import Param, Settings
 from cover_planner.plant import Plant
 from cover_planner.polling import Polled, RealtimeLoop, ignore, take_all
@@ -68,12 +68,13 @@ class Sim(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('sim', **kwargs)
+        self._log = NodeLog(self.get_logger())
         self._lock = threading.Lock()  # the drive is used by the sim thread and callbacks
         self._drive: Optional[Drive] = None
         self._mode: Optional[str] = None
         self._awaiting = False
         self._tip = None  # cover/tip_deflection, while the cover has a mode
-        self._warn_once = WarnOnce(self.get_logger())
+        self._warn_once = WarnOnce(self._log)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_publish = self._wall.now()
         self.settings = Settings(self, PARAMS, self._apply)
@@ -94,12 +95,11 @@ class Sim(Node):
             self._commands = self.create_subscription(Float64, messages.VOLTAGE_TOPIC, ignore,
                                                       messages.FRESHEST, callback_group=Polled())
         self._publish()
-        # also warms rclpy's logging (its first call scans every module: tens of ms)
-        self.get_logger().info(f'ready: {self._mode} time, {self.settings["rate_hz"]:g} Hz')
+        self._log.info(f'ready: {self._mode} time, {self.settings["rate_hz"]:g} Hz')
         if self._mode == 'realtime':
             self._loop = RealtimeLoop('sim', lambda: self._period_ns, self._step_realtime,
                                       self.context, self.settings['thread_priority'],
-                                      self.get_logger().warning)
+                                      self._log.warning)
 
     def _apply(self, values: dict[str, Any]) -> None:
         if self._mode is not None and values['time_mode'] != self._mode:
@@ -159,7 +159,7 @@ class Sim(Node):
     def _say(self, problems: list[tuple[str, str]]) -> None:
         for kind, text in problems:
             if kind == 'timeout':
-                self.get_logger().warning(text)
+                self._log.warning(text)
             else:
                 self._warn_once(kind, text)
 

@@ -67,3 +67,20 @@ def test_an_infeasible_move_is_refused_from_the_plan_made_ahead():
     assert planner.calls == 2
     assert not planned.result.ok and planned.points is None
     assert 'torque' in planned.result.message
+
+
+def test_the_rendering_is_made_ahead_and_never_for_another_joint():
+    renders = []
+
+    def render(points, joint_name):
+        renders.append(joint_name)
+        return (joint_name, points.positions[-1])
+
+    cache = PlanCache(render=render)
+    cache.prepare(rest_moves(OPEN, 0.0, lambda s, t: PlanRequest(s, t)), joint_name='cover_joint')
+    assert renders == ['cover_joint', 'cover_joint']
+    assert cache.plan(PlanRequest(0.0, OPEN), joint_name='cover_joint').message == \
+        ('cover_joint', OPEN)
+    assert renders == ['cover_joint', 'cover_joint'] and cache.hits == 1
+    renamed = cache.plan(PlanRequest(0.0, OPEN), joint_name='lid_joint')
+    assert renamed.message == ('lid_joint', OPEN) and cache.misses == 1
