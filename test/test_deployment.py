@@ -27,6 +27,12 @@ IDLE_CPU_CORES = 1.0
 TYPICAL_TRACKING_ERROR_DEG = 0.05
 WORST_TRACKING_ERROR_DEG = 0.25
 LATE_PERCENT = 5.0         # late control periods over those moves (target 2)
+# A move whose control loop missed more than this fraction of its periods was stalled by the
+# machine (in one CI run: 25 of 148 periods late in one move, 0.40 deg; the nodes alone miss
+# 0-2 %): its run is reported and the moves are tried again, at most MOVE_TRIES times. A
+# loop that is late on its own is late in every try and fails the bounds below.
+STALLED_MOVE_FRACTION = 0.10
+MOVE_TRIES = 2
 ABORT_DELAY_MS = 80.0      # kill (or feedback held) -> aborted status at the monitor (target 50)
 MIN_RATE_HZ = 900.0        # while idle CPU is measured (sim and controller publish at 1 kHz)
 FEEDBACK_HOLD_S = 0.5      # item 3: feedback held this long, then released as a burst
@@ -72,8 +78,14 @@ def test_the_idle_nodes_use_little_cpu(system):
 
 def test_consecutive_moves_succeed_and_track_closely(system):
     nodes_alive(system)
-    moves = consecutive_moves(system, MOVES)
-    report(f'{MOVES} consecutive moves', moves)
+    for attempt in range(1, MOVE_TRIES + 1):
+        moves = consecutive_moves(system, MOVES)
+        report(f'{MOVES} consecutive moves, try {attempt}', moves)
+        stalled = [m for m in moves if m.late_fraction > STALLED_MOVE_FRACTION]
+        if not stalled:
+            break
+        print(f'{len(stalled)} move(s) stalled by the machine (over '
+              f'{STALLED_MOVE_FRACTION:.0%} of their periods late)')
     errors = sorted(m.tracking_error_deg for m in moves)
     error, late = worst(errors), late_percent(moves)
     typical = errors[len(errors) // 2]
