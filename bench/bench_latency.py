@@ -2,7 +2,9 @@
 
 "planner only": the planner node (in this process, or its executable as a process) and a
 client that plays the drive: it publishes joint_states at 100 Hz at the last trajectory's
-end and reports each trajectory as succeeded. The other rows: the full closed loop in realtime (sim and controller at 1 kHz, as bench_loop.py), in one
+end and reports each trajectory as succeeded. "floor": the same client and, as a process,
+trigger_floor.py, which only publishes a prebuilt trajectory and answers: what rclpy and DDS
+alone cost here. The other rows: the full closed loop in realtime (sim and controller at 1 kHz, as bench_loop.py), in one
 process and as three processes, with the planner's defaults (closed-form optimum, 0.2 s)
 and in min-time mode (Table I limits). "planned on request" turns plan-ahead off (in
 one process only: the planner's PlanCache then plans every request when it comes).
@@ -17,6 +19,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Optional
 from unittest import mock
 
 import numpy as np
@@ -94,8 +97,13 @@ class Drive(Node):
             KeyValue(key='state', value='succeeded')]))
 
 
-def planner_only(domain: int, cycles: int, planner: dict, separate: bool) -> np.ndarray:
-    """Round trips with the planner alone, in this process or as its own process."""
+FLOOR = [sys.executable, str(Path(__file__).resolve().parent / 'trigger_floor.py')]
+
+
+def planner_only(domain: int, cycles: int, planner: dict, separate: bool,
+                 command: Optional[list] = None) -> np.ndarray:
+    """Round trips with the planner alone, in this process or as its own process (command:
+    another executable to serve the requests instead)."""
     context = Context()
     rclpy.init(context=context, domain_id=domain)
     executor = SingleThreadedExecutor(context=context)
@@ -104,9 +112,9 @@ def planner_only(domain: int, cycles: int, planner: dict, separate: bool) -> np.
     process, node = None, None
     if separate:
         args = [a for k, v in planner.items() for a in ('-p', f'{k}:={str(v).lower()}')]
-        process = subprocess.Popen([str(Path(sys.executable).parent / 'planner'),
-                                    *(['--ros-args', *args] if args else [])],
-                                   env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
+        command = command or [str(Path(sys.executable).parent / 'planner'),
+                              *(['--ros-args', *args] if args else [])]
+        process = subprocess.Popen(command, env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     else:
         node = Planner(context=context, parameter_overrides=overrides(planner))
@@ -174,6 +182,8 @@ def main() -> None:
     with mock.patch.object(PlanCache, 'prepare', lambda self, *a, **k: None):
         rows['planner only, one process, min-time, planned on request'] = planner_only(
             args.domain, 5 * args.cycles, MIN_TIME, separate=False)
+    rows['floor: trigger_floor.py, two processes'] = planner_only(
+        args.domain + 1, 5 * args.cycles, {}, separate=True, command=FLOOR)
     if not args.planner_only:
         rows.update(closed_loop(args))
     print(f'{"setup (realtime)":<56} {"median":>8} {"p99":>8} {"max":>8}  n'

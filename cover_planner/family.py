@@ -169,6 +169,33 @@ def phase_times(shape: Shape, distance: float, limits: Limits, motor: MotorParam
     return times
 
 
+class PhaseTimes:
+    """phase_times for one move and set of limits along a search, each root started from a
+    first-order prediction: the times at the last shape evaluated plus their gradients times
+    the step. Newton's method then starts about step^2 off where the last times alone are
+    about step off, which saves it about one step in three (the roots are the same)."""
+
+    def __init__(self, distance: float, limits: Limits, motor: MotorParameters) -> None:
+        self._distance, self._limits, self._motor = distance, limits, motor
+        self._shape: Optional[Shape] = None
+        self._times: list = []
+        self._gradients: list = []
+
+    def __call__(self, shape: Shape, gradients: Optional[list] = None) -> list:
+        """phase_times(shape, ...), and its gradients into the list if given."""
+        guesses = self._times
+        if self._shape is not None:
+            step = [a - b for a, b in zip(shape, self._shape)]
+            guesses = [t + sum(g * d for g, d in zip(gradient, step))
+                       for t, gradient in zip(self._times, self._gradients)]
+        found: list = []
+        times = phase_times(shape, self._distance, self._limits, self._motor, guesses, found)
+        self._shape, self._times, self._gradients = shape, times, found
+        if gradients is not None:
+            gradients.extend(found)
+        return times
+
+
 def _shape_gradient(shape: Shape, index: int, rho: float, d_rho: float, d_width: float,
                     d_ratio: float) -> list:
     """d t / d (accel_width, decel_width, accel_ratio, decel_ratio) by the chain rule

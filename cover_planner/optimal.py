@@ -36,7 +36,7 @@ from typing import Callable, Optional
 import numpy as np
 from scipy import optimize
 
-from cover_planner.family import RATIO_RANGE, Shape, phase_times, shape_of, shortest_time
+from cover_planner.family import RATIO_RANGE, PhaseTimes, Shape, phase_times, shape_of
 from cover_planner.limits import Limits
 from cover_planner.profile import TIME_RESOLUTION, Profile, on_time_grid
 from cover_planner.motor import MotorParameters
@@ -107,7 +107,7 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
             return None, fastest
         anchor = shape_of(fastest)
 
-    last: list = []
+    times = PhaseTimes(distance, others, motor)
     # the search aims a little inside t3, so that its result's exact peaks fit (below)
     target = t3 * (1.0 - SEARCH_MARGIN)
 
@@ -119,7 +119,7 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
         rows = [[-2.0 * math.sqrt(a) * g / OPTIMAL_PEAK_FACTOR for g in gradient] + [1.0]
                 for a, gradient in zip(accelerations, gradients)]
         gradients = []
-        last[:] = phase_times(shape, distance, others, motor, last, gradients)
+        last = times(shape, gradients)
         rows += [[-g / target for g in gradient] + [0.0] for gradient in gradients]
         values = [x[4] - a / OPTIMAL_PEAK_FACTOR for a in accelerations] + \
             [1.0 - t / target for t in last]
@@ -127,7 +127,7 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
 
     def level(shape: Shape) -> float:
         # within the solver's tolerance: _fitted below settles the last digits
-        inside = shortest_time(shape, distance, others, motor, last) <= t3 * (1.0 + 1e-9)
+        inside = max(times(shape)) <= t3 * (1.0 + 1e-9)
         return max(_unit_accelerations(shape)) if inside else math.inf
 
     candidates = [anchor] + _searched(
@@ -344,22 +344,21 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
     """
     if not limits:
         raise ValueError('minimum time needs at least one limit')
-    distance = abs(theta3 - theta0)
-    last: list = []
+    times = PhaseTimes(abs(theta3 - theta0), limits, motor)
     durations: dict = {}
 
     def duration(shape: Shape) -> float:
         # a shape is asked for more than once (the scale, a start's level, the choice of
-        # the best); a guess from the last evaluation saves Newton steps (same to 1e-13)
+        # the best)
         if shape not in durations:
-            durations[shape] = shortest_time(shape, distance, limits, motor, last)
+            durations[shape] = max(times(shape))
         return durations[shape]
 
     scale = duration(OPTIMAL_SHAPE)
 
     def constraints(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         gradients: list = []
-        last[:] = phase_times(_evaluated_shape(x), distance, limits, motor, last, gradients)
+        last = times(_evaluated_shape(x), gradients)
         rows = [[-g / scale for g in gradient] + [1.0] for gradient in gradients]
         return _with_width_sum(x, [x[4] - t / scale for t in last], rows)
 
