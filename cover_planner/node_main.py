@@ -29,22 +29,31 @@ class NodeLog:
 
     def __init__(self, logger) -> None:
         self._logger = logger
+        # rclpy's own logging is the fallback for an rclpy whose C extension lacks the call
+        self._rcutils_log = getattr(_rclpy, 'rclpy_logging_rcutils_log', None)
 
+    # rclpy's logger, the fallback, ties one severity to each call site: one site each
     def info(self, text: str) -> None:
-        self._log(LoggingSeverity.INFO, text)
+        if not self._log(LoggingSeverity.INFO, text):
+            self._logger.info(text)
 
     def warning(self, text: str) -> None:
-        self._log(LoggingSeverity.WARN, text)
+        if not self._log(LoggingSeverity.WARN, text):
+            self._logger.warning(text)
 
     def error(self, text: str) -> None:
-        self._log(LoggingSeverity.ERROR, text)
+        if not self._log(LoggingSeverity.ERROR, text):
+            self._logger.error(text)
 
-    def _log(self, severity: LoggingSeverity, text: str) -> None:
-        name = self._logger.name
-        if _rclpy.rclpy_logging_logger_is_enabled_for(name, severity):
+    def _log(self, severity: LoggingSeverity, text: str) -> bool:
+        """Log through rcutils; False if this rclpy has no such call."""
+        if self._rcutils_log is None:
+            return False
+        if self._logger.is_enabled_for(severity):
             caller = sys._getframe(2)
-            _rclpy.rclpy_logging_rcutils_log(severity, name, text, caller.f_code.co_name,
-                                             caller.f_code.co_filename, caller.f_lineno)
+            self._rcutils_log(severity, self._logger.name, text, caller.f_code.co_name,
+                              caller.f_code.co_filename, caller.f_lineno)
+        return True
 
 
 class WarnOnce:

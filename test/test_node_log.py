@@ -59,7 +59,20 @@ def test_lines_reach_rosout_with_their_level_and_caller(node_and_rosout):
 def test_the_loggers_level_filters_lines(node_and_rosout):
     node, received = node_and_rosout
     node.get_logger().set_level(LoggingSeverity.WARN)
+    try:
+        log = NodeLog(node.get_logger())
+        log.info('not shown'), log.warning('shown')
+        assert [m.msg for m in received(1)] == ['shown']
+        assert [m.msg for m in received(2)] == ['shown']  # nothing more came
+    finally:
+        # levels live in rcutils by logger name, past this node
+        node.get_logger().set_level(LoggingSeverity.UNSET)
+
+
+def test_without_the_rcutils_call_lines_go_through_rclpys_logger(node_and_rosout):
+    node, received = node_and_rosout
     log = NodeLog(node.get_logger())
-    log.info('not shown'), log.warning('shown')
-    assert [m.msg for m in received(1)] == ['shown']
-    assert [m.msg for m in received(2)] == ['shown']  # nothing more came
+    log._rcutils_log = None  # an rclpy whose C extension lacks it
+    log.info('said'), log.warning('still said'), log.error('and again')
+    assert [(m.level, m.msg) for m in received(3)] == [
+        (Log.INFO, 'said'), (Log.WARN, 'still said'), (Log.ERROR, 'and again')]
