@@ -42,6 +42,12 @@ GRID_DAMPING = (0.005, 0.02, 0.08)
 LOWEST_HZ = 1.0
 #: the free decay alone decides wn and zeta when it gives zeta to this relative sigma
 FREE_DECAY_TRUST = 0.05
+#: else it still decides wn when it gives wn to this relative sigma: the joint fit's wn
+#: carries the position noise that theta'' brings into the forced response (errors in
+#: variables), 1.1 % high for heavily damped 76-78 Hz modes where the free decay gave
+#: -0.25 %; with this rule the frequency error's 99th percentile over 150 random draws fell
+#: from 0.98 % to 0.36 %
+FREE_FREQUENCY_TRUST = 0.005
 
 
 class IdentificationError(ValueError):
@@ -294,6 +300,8 @@ def identify(record: Record) -> Identification:
     free, free_std, _ = _polish(model, natural, damping, slice(model.rest_from, None))
     if free_std[1] < FREE_DECAY_TRUST * free[1]:
         (natural, damping), std = free, free_std
+    elif free_std[0] < FREE_FREQUENCY_TRUST * free[0]:
+        natural, std = free[0], np.array([free_std[0], std[1]])
     misfit, (lever, offset, *_), covariance = model.residuals(natural, damping)
     variance = float(misfit @ misfit) / max(misfit.size - 8, 1)
     if lever <= 0.0:

@@ -19,9 +19,7 @@ def relative_errors(estimate, frequency, damping, lever):
     return m.frequency / frequency - 1.0, m.damping / damping - 1.0, m.lever / lever - 1.0
 
 
-@pytest.mark.parametrize('draw', range(12))
-def test_random_modes_with_noise_within_issue_bounds(draw):
-    seed = secrets.randbits(32)
+def assert_within_issue_bounds(seed):
     rng = np.random.default_rng(seed)
     truth = draw_mode(rng)
     estimate = identify(Record(*move(*truth, rng, POSITION_NOISE, DEFLECTION_NOISE)))
@@ -30,6 +28,19 @@ def test_random_modes_with_noise_within_issue_bounds(draw):
     assert abs(f) <= 0.01, detail
     assert abs(z) <= 0.20, detail
     assert abs(lever) <= 0.05, detail
+
+
+@pytest.mark.parametrize('draw', range(12))
+def test_random_modes_with_noise_within_issue_bounds(draw):
+    assert_within_issue_bounds(secrets.randbits(32))
+
+
+@pytest.mark.parametrize('seed', [98, 158908314])
+def test_heavily_damped_high_modes_with_a_short_lever(seed):
+    """76.06 Hz, zeta 0.064, L 0.129 and 78.03 Hz, zeta 0.075, L 0.152: the joint fit's
+    frequency was 1.15 % and 1.08 % high (theta'' noise in its forced response); the free
+    decay gives it, though too faint there for the damping."""
+    assert_within_issue_bounds(seed)
 
 
 def test_noise_free_record_gives_the_mode_to_the_oracle_precision():
