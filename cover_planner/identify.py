@@ -45,8 +45,8 @@ FREE_DECAY_TRUST = 0.05
 #: else it still decides wn when it gives wn to this relative sigma: the joint fit's wn
 #: carries the position noise that theta'' brings into the forced response (errors in
 #: variables), 1.1 % high for heavily damped 76-78 Hz modes where the free decay gave
-#: -0.25 %; with this rule the frequency error's 99th percentile over 150 random draws fell
-#: from 0.98 % to 0.36 %
+#: -0.25 %; with this rule the worst frequency error over 300 random draws fell from 1.15 %
+#: to 0.63 %
 FREE_FREQUENCY_TRUST = 0.005
 
 
