@@ -40,13 +40,13 @@ FOURTH_ORDER = np.array([-1.0, 16.0, -30.0, 16.0, -1.0]) / 12.0
 GRID_STEP = 0.0025
 GRID_DAMPING = (0.005, 0.02, 0.08)
 LOWEST_HZ = 1.0
-#: the free decay alone decides wn and zeta when it gives zeta to this relative sigma
+#: the free decay alone decides wn and zeta when it gives zeta to this relative sigma, or
+#: wn to FREE_FREQUENCY_TRUST: the joint fit carries the position noise that theta'' brings
+#: into its forced response (errors in variables), and for heavily damped 76-78 Hz modes
+#: it was 1.1 % high or 2.3 % low in wn and 22 % high in zeta where the free decay, its
+#: zeta uncertain by just over 5 %, gave wn within 0.25 % and zeta within 8 %; over 300
+#: random draws and those three, the worst errors fell from 2.3 % / 22 % to 0.63 % / 12 %
 FREE_DECAY_TRUST = 0.05
-#: else it still decides wn when it gives wn to this relative sigma: the joint fit's wn
-#: carries the position noise that theta'' brings into the forced response (errors in
-#: variables), 1.1 % high for heavily damped 76-78 Hz modes where the free decay gave
-#: -0.25 %; with this rule the worst frequency error over 300 random draws fell from 1.15 %
-#: to 0.63 %
 FREE_FREQUENCY_TRUST = 0.005
 
 
@@ -298,10 +298,8 @@ def identify(record: Record) -> Identification:
     # forced response; where it is too faint to say (a vibration-free move), fit both
     (natural, damping), std, _ = _polish(model, *start, slice(None))
     free, free_std, _ = _polish(model, natural, damping, slice(model.rest_from, None))
-    if free_std[1] < FREE_DECAY_TRUST * free[1]:
+    if free_std[1] < FREE_DECAY_TRUST * free[1] or free_std[0] < FREE_FREQUENCY_TRUST * free[0]:
         (natural, damping), std = free, free_std
-    elif free_std[0] < FREE_FREQUENCY_TRUST * free[0]:
-        natural, std = free[0], np.array([free_std[0], std[1]])
     misfit, (lever, offset, *_), covariance = model.residuals(natural, damping)
     variance = float(misfit @ misfit) / max(misfit.size - 8, 1)
     if lever <= 0.0:

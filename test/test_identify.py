@@ -35,11 +35,12 @@ def test_random_modes_with_noise_within_issue_bounds(draw):
     assert_within_issue_bounds(secrets.randbits(32))
 
 
-@pytest.mark.parametrize('seed', [98, 158908314])
+@pytest.mark.parametrize('seed', [98, 158908314, 188451157])
 def test_heavily_damped_high_modes_with_a_short_lever(seed):
-    """76.06 Hz, zeta 0.064, L 0.129 and 78.03 Hz, zeta 0.075, L 0.152: the joint fit's
-    frequency was 1.15 % and 1.08 % high (theta'' noise in its forced response); the free
-    decay gives it, though too faint there for the damping."""
+    """76.06 Hz, zeta 0.064, L 0.129; 78.03 Hz, zeta 0.075, L 0.152; 77.16 Hz, zeta 0.075,
+    L 0.161 (drawn in CI runs of test_record): the joint fit's frequency was 1.15 % and
+    1.08 % high and 2.3 % low, its damping 22 % high in the third (theta'' noise in its
+    forced response); the free decay gives both, its damping uncertain by just over 5 %."""
     assert_within_issue_bounds(seed)
 
 
