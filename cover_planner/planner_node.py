@@ -154,7 +154,6 @@ class Planner(Node):
     def _serve(self, request: str, response: Trigger.Response) -> Trigger.Response:
         target_name = {'open': 'open_position', 'close': 'closed_position'}[request]
         response.success, response.message = self._plan_and_publish(target_name)
-        # rclpy ties a severity to each call site: one call per severity
         text = f'cover/{request}: {response.message}'
         if response.success:
             self._log.info(text)
