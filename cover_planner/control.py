@@ -205,8 +205,10 @@ class ControlLaw:
         age = math.inf if sample is None else (now - sample.stamp) * NS
         if sample is None or now - sample.stamp > self.settings.feedback_timeout_ns:
             if self.state == MOVING:
+                # to the nanosecond the stamps count in: 0.1 ms would print an age just
+                # over the timeout as the timeout itself
                 self._abort(f'feedback older than feedback_timeout {timeout:g} s '
-                            f'(newest sample stamped {age:.4f} s ago)')
+                            f'(newest sample stamped {age:.9f} s ago)')
             return 0.0
         position, velocity = self._predicted(sample, now)
         if self._hold is not None:
