@@ -265,6 +265,14 @@ def phase_peaks(distance: float, w: float, h: float, sign: float, gain: float,
     return PhasePeaks(velocity, acceleration, jerk, voltage, torque)
 
 
+def one_signed_acceleration(motion: tuple) -> bool:
+    """Whether a phase's acceleration s (1 - s)(alpha + beta s) (motion_coefficients) keeps
+    one sign over 0 <= s <= 1: alpha = a1 and alpha + beta = a1 - a3 do not differ in sign.
+    Its velocity then has that sign too (it starts from rest)."""
+    a1, a3 = motion[1][1], motion[1][3]
+    return a1 * (a1 - a3) >= 0.0
+
+
 def taylor_shift(coeffs, shift: float) -> list:
     """Ascending coefficients of p(x + shift) from those of p (synthetic division)."""
     c = [float(x) for x in coeffs]

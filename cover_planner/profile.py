@@ -16,7 +16,8 @@ from typing import NamedTuple
 import numpy as np
 
 from cover_planner.motor import MotorParameters
-from cover_planner.phase import motion_coefficients, peak_of, phase_peaks
+from cover_planner.phase import motion_coefficients, one_signed_acceleration, peak_of, \
+    phase_peaks
 
 #: derivative orders sampled by Profile.sample
 ORDERS = ('position', 'velocity', 'acceleration', 'jerk')
@@ -184,12 +185,17 @@ class Profile:
         decel_phase = (self.theta3 - self.theta2, v * decel_width, decel_width)
         motion = motion_coefficients(*accel_phase)
         accel = phase_peaks(*accel_phase, 1.0, *constants, motion=motion)
-        # mirror-image phases (the closed-form optimum) share their motion and its peaks
-        if decel_phase == accel_phase:
-            decel = phase_peaks(*decel_phase, -1.0, *constants, mirror=accel, motion=motion)
+        if decel_phase != accel_phase:
+            peaks = Peaks(*map(max, accel, phase_peaks(*decel_phase, -1.0, *constants)))
+        elif one_signed_acceleration(motion):
+            # mirror-image phases (the closed-form optimum, the paper's family) share their
+            # velocity and have opposite accelerations: where the two share a sign, the
+            # deceleration's |v - Tm a| and |f v - J a| are at most the acceleration's
+            # |v + Tm a| and |f v + J a|, so the acceleration phase has every peak
+            peaks = Peaks(*accel)
         else:
-            decel = phase_peaks(*decel_phase, -1.0, *constants)
-        peaks = Peaks(*map(max, accel, decel))
+            peaks = Peaks(*map(max, accel, phase_peaks(*decel_phase, -1.0, *constants,
+                                                       mirror=accel, motion=motion)))
         self.__dict__['_peaks'] = (motor, peaks)
         return peaks
 

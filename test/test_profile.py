@@ -8,8 +8,9 @@ from hypothesis import example, given, settings, strategies as st
 from cover_planner.optimal import optimal_profile, symmetric_profile
 from cover_planner.profile import Profile, paper_profile, peak_abs, quintic_hermite
 from cover_planner.motor import MotorParameters
-from cover_planner.phase import (POLISHED, WELL_CONDITIONED, _bracketed_roots, quartic_peak,
-                                 unit_roots)
+from cover_planner.phase import (POLISHED, WELL_CONDITIONED, _bracketed_roots,
+                                 motion_coefficients, one_signed_acceleration, phase_peaks,
+                                 quartic_peak, unit_roots)
 
 MOVE = math.radians(120.0)
 
@@ -108,6 +109,61 @@ def test_evaluate_holds_rest_outside_the_motion_and_vectorises():
     assert np.allclose(motion.position, [[-0.5, -0.5], [1.0, 1.0]], rtol=0, atol=1e-12)
     assert motion.velocity[0, 0] == motion.velocity[1, 1] == 0.0
     assert motion.jerk[0, 0] == motion.jerk[1, 1] == 0.0
+
+
+motors = st.builds(MotorParameters, gain=st.floats(0.1, 10.0),
+                   time_constant=st.floats(1e-4, 1.0), inertia=st.floats(1e-6, 1e-1),
+                   damping=st.floats(0.0, 1e-1))
+
+
+#: a phase that first backs up (ratio -0.6): the deceleration's voltage peak is the higher
+BACKING_MOTOR = MotorParameters(1.0, 0.83, 0.04, 0.04)
+
+
+@settings(max_examples=300, deadline=None)
+@given(ratio=st.floats(-1.0, 1.0).filter(lambda r: abs(r) > 0.05),
+       distance=st.floats(1e-3, 10.0), negative=st.booleans(), width=st.floats(1e-3, 5.0),
+       motor=motors)
+@example(ratio=-0.6, distance=0.2, negative=True, width=0.15, motor=BACKING_MOTOR)
+def test_a_phase_whose_acceleration_keeps_its_sign_outpeaks_its_mirror_image(
+        ratio, distance, negative, width, motor):
+    """What Profile.peaks relies on for mirror-image phases: where the acceleration phase's
+    acceleration keeps one sign, its voltage and torque peaks are at least those of the
+    deceleration phase with the same motion run backwards."""
+    distance = -distance if negative else distance
+    phase = (distance, distance / ratio, width)
+    constants = (motor.gain, motor.time_constant, motor.inertia, motor.damping)
+    accel = phase_peaks(*phase, 1.0, *constants)
+    decel = phase_peaks(*phase, -1.0, *constants)
+    if one_signed_acceleration(motion_coefficients(*phase)):
+        assert decel.voltage <= accel.voltage and decel.torque <= accel.torque
+    else:
+        assert not 0.4 + 1e-9 < ratio < 0.6 - 1e-9
+
+
+@settings(max_examples=300, deadline=None)
+@given(phase_distance=st.integers(-2 ** 12, 2 ** 12).filter(bool),
+       velocity=st.integers(1, 2 ** 12), width=st.integers(1, 2 ** 10),
+       cruise=st.integers(0, 2 ** 10), negative=st.booleans(), motor=motors)
+@example(phase_distance=-53, velocity=22, width=151, cruise=0, negative=False,
+         motor=BACKING_MOTOR)
+def test_mirror_image_peaks_are_those_of_both_phases(phase_distance, velocity, width, cruise,
+                                                    negative, motor):
+    """Profile.peaks takes a mirror-image profile's voltage and torque from its
+    acceleration phase alone where that phase's acceleration keeps one sign: the same
+    numbers as both phases' peaks computed one by one, whether it keeps its sign or not
+    (ratio above 3/5, or a phase that backs up). Dyadic values make the two phases'
+    distances equal to the last bit."""
+    sign = -1.0 if negative else 1.0
+    d, v, h, c = (sign * phase_distance / 2 ** 8, sign * velocity / 2 ** 6, width / 2 ** 10,
+                  cruise / 2 ** 10)
+    profile = Profile(0.0, 2.0 * d + v * c, h, d, h + c, v, 2.0 * h + c)
+    constants = (motor.gain, motor.time_constant, motor.inertia, motor.damping)
+    accel_phase = (d, v * h, h)
+    assert (profile.theta3 - profile.theta2, v * (profile.t3 - profile.t2), h) == accel_phase
+    accel = phase_peaks(*accel_phase, 1.0, *constants)
+    decel = phase_peaks(*accel_phase, -1.0, *constants)
+    assert tuple(profile.peaks(motor)) == tuple(map(max, accel, decel))
 
 
 @pytest.mark.parametrize('make', [
