@@ -90,23 +90,19 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
     four shape parameters and an acceleration level, with every phase's
     acceleration below the level and every phase's shortest time under the
     other limits (family.phase_times) within t3, from the closed-form optimum
-    and an anchor, a shape that meets them at t3: ASYMMETRIC_SHAPE where it
-    does, else the minimum-time shape (computed only then, or to say that t3
-    is too short). A result a rounding error outside its limits moves toward
-    the anchor until its exact peaks fit (feasible_edge).
+    and ASYMMETRIC_SHAPE. A result a rounding error outside its limits moves
+    toward an anchor, a shape that meets them at t3, until its exact peaks fit
+    (feasible_edge): ASYMMETRIC_SHAPE where it does, else another result that
+    does, else the minimum-time shape. That one is computed only when it is
+    needed: for such a result, or when no result is within t3 (to say that t3 is
+    too short, or to fall back on it).
     """
     others = limits.without('acceleration')
     best = optimal_profile(theta0, theta3, t3)
     if fits(best, others, motor):
         return (best if fits(best, limits, motor) else None), None
     distance = abs(theta3 - theta0)
-    anchor, fastest = _anchor(theta0, theta3, t3, others, motor), None
-    if anchor is None:
-        fastest = minimum_time(theta0, theta3, others, motor, extra_starts)
-        if fastest.t3 > t3:
-            return None, fastest
-        anchor = shape_of(fastest)
-
+    anchor = _anchor(theta0, theta3, t3, others, motor)
     times = PhaseTimes(distance, others, motor)
     # the search aims a little inside t3, so that its result's exact peaks fit (below)
     target = t3 * (1.0 - SEARCH_MARGIN)
@@ -130,18 +126,36 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
         inside = max(times(shape)) <= t3 * (1.0 + 1e-9)
         return max(_unit_accelerations(shape)) if inside else math.inf
 
-    candidates = [anchor] + _searched(
-        constraints, (OPTIMAL_SHAPE, anchor, *extra_starts),
+    candidates = [anchor or ASYMMETRIC_SHAPE] + _searched(
+        constraints, (OPTIMAL_SHAPE, ASYMMETRIC_SHAPE, *extra_starts),
         lambda start: max(_unit_accelerations(start)) / OPTIMAL_PEAK_FACTOR)
-    found = min(candidates, key=level)
-    profile = _fitted(found, anchor, lambda z: z.profile(theta0, theta3, t3), others, motor)
+    levels = {shape: level(shape) for shape in candidates}
+    inside = sorted((shape for shape in levels if levels[shape] < math.inf), key=levels.get)
+    make = lambda shape: shape.profile(theta0, theta3, t3)  # noqa: E731
+    fastest = None
+    if anchor is None and not (inside and fits(make(inside[0]), others, motor)):
+        # the nanosecond grid can leave the best result a rounding error outside: another
+        # result whose profile fits will do as the anchor, and the minimum-time shape, run
+        # slower (it then meets the limits at any t3 past its own), where none does
+        anchor = next((shape for shape in inside[1:] if fits(make(shape), others, motor)),
+                      None)
+        if anchor is None:
+            fastest = minimum_time(theta0, theta3, others, motor, extra_starts)
+            if fastest.t3 > t3:
+                return None, fastest
+            anchor = shape_of(fastest)
+            levels[anchor] = level(anchor)
+            inside = sorted([*inside, anchor], key=levels.get)
+    # without an anchor, the best result's profile fits already
+    found = inside[0] if inside else anchor
+    profile = make(found) if anchor is None else _fitted(found, anchor, make, others, motor)
     return (profile if fits(profile, limits, motor) else None), fastest
 
 
 def _anchor(theta0: float, theta3: float, t3: float, limits: Limits,
             motor: MotorParameters) -> Optional[Shape]:
-    """ASYMMETRIC_SHAPE if its profile of duration t3 meets the limits exactly (the search
-    needs one shape that does), else None (the minimum-time shape is then the anchor)."""
+    """ASYMMETRIC_SHAPE if its profile of duration t3 meets the limits exactly, else None
+    (the minimum-time shape is then the anchor, if one is needed)."""
     if fits(ASYMMETRIC_SHAPE.profile(theta0, theta3, t3), limits, motor):
         return ASYMMETRIC_SHAPE
     return None
