@@ -3,8 +3,10 @@
 Prints median and p99 over repeated plans of the paper's move (120 deg; 0.2 s unless
 min-time) and ratios within this one run: to ruckig's time-optimal jerk-limited 1-DoF
 trajectory (its own, different problem) and to the closed-form optimum. Every plan is
-computed from scratch (no plan made ahead). Machines here are shared and noisy:
-compare the ratios of one run, and several runs.
+computed from scratch (no plan made ahead). The modes take turns (40 plans of each fast
+mode and one of each search per round, --repeat / 40 rounds), so that a slow spell of the
+machine slows them all. Machines here are shared and noisy: compare the ratios of one run,
+and several runs.
 Run: .venv/bin/python bench/bench_plan.py [--repeat N]   (ruckig: pip install -r
 requirements-bench.txt)
 """
@@ -17,7 +19,7 @@ import numpy as np
 
 from cover_planner.limits import Limits
 from cover_planner.plan import Method, PlanRequest, plan
-from timing import timed
+from timing import timed_together
 
 MOVE = math.radians(120.0)
 
@@ -71,9 +73,10 @@ def main() -> None:
     fast_ruckig = ruckig_case()
     if fast_ruckig is not None:
         cases['ruckig (time-optimal, jerk-limited)'] = fast_ruckig
-    results = {name: timed(function, args.repeat if name in FAST or name.startswith('ruckig')
-                           else max(args.repeat // 40, 10))
-               for name, function in cases.items()}
+    rounds = max(args.repeat // 40, 10)
+    results = timed_together({name: (function, args.repeat // rounds if name in FAST or
+                                     name.startswith('ruckig') else 1)
+                              for name, function in cases.items()}, rounds)
     reference = np.median(results['optimal (closed form, exact peaks)'])
     ruckig_median = np.median(results[next(iter(r for r in results if r.startswith('ruckig')),
                                            'optimal (closed form, exact peaks)')])
