@@ -2,9 +2,9 @@
 
 "planner only": the planner node (in this process, or its executable as a process) and a
 client that plays the drive: it publishes joint_states at 100 Hz at the last trajectory's
-end and reports each trajectory as succeeded. "floor": the same client and, as a process,
-trigger_floor.py, which only publishes a prebuilt trajectory and answers: what rclpy and DDS
-alone cost here. The other rows: the full closed loop in realtime (sim and controller at
+end and reports each trajectory as succeeded. "floor": the same client and
+trigger_floor.py's node (in this process, or as a process), which only publishes a prebuilt
+trajectory and answers: what rclpy and DDS alone cost here. The other rows: the full closed loop in realtime (sim and controller at
 1 kHz, as bench_loop.py), in one process and as three processes, with the planner's
 defaults (closed-form optimum, 0.2 s) and in min-time mode (Table I limits). "planned on
 request" turns plan-ahead off (in one process only: the planner's PlanCache then plans
@@ -41,6 +41,7 @@ from cover_planner import messages  # noqa: E402
 from cover_planner.planner_node import Planner  # noqa: E402
 from cover_sim.closed_loop import ClosedLoop, overrides  # noqa: E402
 from cover_planner.plan_cache import PlanCache  # noqa: E402
+from trigger_floor import TriggerFloor  # noqa: E402
 
 MIN_TIME = {'min_time': True}
 
@@ -102,9 +103,9 @@ FLOOR = [sys.executable, str(Path(__file__).resolve().parent / 'trigger_floor.py
 
 
 def planner_only(domain: int, cycles: int, planner: dict, separate: bool,
-                 command: Optional[list] = None) -> np.ndarray:
-    """Round trips with the planner alone, in this process or as its own process (command:
-    another executable to serve the requests instead)."""
+                 command: Optional[list] = None, node_class=Planner) -> np.ndarray:
+    """Round trips with the planner alone, in this process or as its own process (command,
+    or node_class in this process: another node to serve the requests instead)."""
     context = Context()
     rclpy.init(context=context, domain_id=domain)
     executor = SingleThreadedExecutor(context=context)
@@ -118,7 +119,7 @@ def planner_only(domain: int, cycles: int, planner: dict, separate: bool,
         process = subprocess.Popen(command, env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     else:
-        node = Planner(context=context, parameter_overrides=overrides(planner))
+        node = node_class(context=context, parameter_overrides=overrides(planner))
         executor.add_node(node)
     samples = []
     try:
@@ -183,6 +184,8 @@ def main() -> None:
     with mock.patch.object(PlanCache, 'prepare', lambda self, *a, **k: None):
         rows['planner only, one process, min-time, planned on request'] = planner_only(
             args.domain, 5 * args.cycles, MIN_TIME, separate=False)
+    rows['floor: trigger_floor.py, one process'] = planner_only(
+        args.domain, 5 * args.cycles, {}, separate=False, node_class=TriggerFloor)
     rows['floor: trigger_floor.py, two processes'] = planner_only(
         args.domain + 1, 5 * args.cycles, {}, separate=True, command=FLOOR)
     if not args.planner_only:

@@ -1,17 +1,21 @@
 """The three nodes and a client in one process, simulated time: the open/close round trip."""
 import math
+import time
 
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from cover_sim.closed_loop import Client, ClosedLoop
-from cover_planner.planner_node import Planner
+from cover_planner import messages
+from cover_planner.planner_node import PENDING_GRACE, Planner
 
 DOMAIN = 71  # each ClosedLoop alive at the same time needs a domain of its own
 OPEN = math.radians(120.0)
+PLAN_DURATION = 0.2  # the planner's default duration
 
 
 @pytest.fixture(scope='module')
@@ -113,3 +117,52 @@ def test_trigger_before_any_joint_state_is_refused():
         rclpy.try_shutdown(context=context)
     assert not response.success
     assert "no joint state received yet for 'cover_joint'" in response.message
+
+
+def test_a_trajectory_nobody_confirms_holds_requests_for_its_duration_and_grace():
+    """With no controller to report on it, a published trajectory keeps the planner busy for
+    the motion's duration plus PENDING_GRACE from its publication, and no longer."""
+    context = Context()
+    rclpy.init(context=context, domain_id=DOMAIN + 13)
+    planner, client = Planner(context=context), Client(context=context)
+    states = client.create_publisher(JointState, messages.JOINT_STATES_TOPIC, 10)
+
+    def publish_state():
+        state = JointState(name=['cover_joint'], position=[0.0], velocity=[0.0], effort=[0.0])
+        state.header.stamp = client.get_clock().now().to_msg()
+        states.publish(state)
+
+    client.create_timer(0.01, publish_state)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(planner)
+    executor.add_node(client)
+
+    def call_open():
+        future = client.triggers['open'].call_async(Trigger.Request())
+        executor.spin_until_future_complete(future, timeout_sec=10.0)
+        return future.result(), time.monotonic()
+
+    try:
+        assert client.triggers['open'].wait_for_service(timeout_sec=10.0)
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)  # the planner hears joint_states
+        first, published = call_open()
+        assert first.success, first.message
+        held, _ = call_open()
+        assert not held.success and 'still running' in held.message
+        busy_until = published + PLAN_DURATION + PENDING_GRACE
+        while time.monotonic() < busy_until - 0.15:
+            executor.spin_once(timeout_sec=0.01)
+        late, asked = call_open()
+        if asked < busy_until - 0.05:
+            assert not late.success and 'still running' in late.message
+        while time.monotonic() < busy_until + 0.15:
+            executor.spin_once(timeout_sec=0.01)
+        again, _ = call_open()
+    finally:
+        executor.shutdown()
+        planner.destroy_node()
+        client.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert again.success, again.message
