@@ -101,10 +101,36 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
     best = optimal_profile(theta0, theta3, t3)
     if fits(best, others, motor):
         return (best if fits(best, limits, motor) else None), None
-    distance = abs(theta3 - theta0)
-    anchor = _anchor(theta0, theta3, t3, others, motor)
-    times = PhaseTimes(distance, others, motor)
-    # the search aims a little inside t3, so that its result's exact peaks fit (below)
+    make = lambda shape: shape.profile(theta0, theta3, t3)  # noqa: E731
+    anchor = ASYMMETRIC_SHAPE if fits(make(ASYMMETRIC_SHAPE), others, motor) else None
+    ranked, level = _least_accelerations(abs(theta3 - theta0), t3, others, motor,
+                                         extra_starts)
+    fastest = None
+    if anchor is None and not (ranked and fits(make(ranked[0]), others, motor)):
+        # the nanosecond grid can leave the best result a rounding error outside: another
+        # result whose profile fits will do as the anchor, and the minimum-time shape, run
+        # slower (it then meets the limits at any t3 past its own), where none does
+        anchor = next((shape for shape in ranked[1:] if fits(make(shape), others, motor)),
+                      None)
+        if anchor is None:
+            fastest = minimum_time(theta0, theta3, others, motor, extra_starts)
+            if fastest.t3 > t3:
+                return None, fastest
+            anchor = shape_of(fastest)
+            ranked = sorted([*ranked, anchor], key=level)
+    # without an anchor, the best result's profile fits already
+    found = ranked[0] if ranked else anchor
+    profile = make(found) if anchor is None else _fitted(found, anchor, make, others, motor)
+    return (profile if fits(profile, limits, motor) else None), fastest
+
+
+def _least_accelerations(distance: float, t3: float, limits: Limits, motor: MotorParameters,
+                         extra_starts: tuple) -> tuple[list, Callable[[Shape], float]]:
+    """The shapes of least peak acceleration SLSQP finds with every phase's shortest time
+    under the limits within t3, and ASYMMETRIC_SHAPE: those within t3 (to the solver's
+    tolerance), least peak acceleration first; and that ranking's key (inf outside t3)."""
+    times = PhaseTimes(distance, limits, motor)
+    # the search aims a little inside t3, so that its result's exact peaks fit
     target = t3 * (1.0 - SEARCH_MARGIN)
 
     def constraints(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -121,44 +147,20 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
             [1.0 - t / target for t in last]
         return _with_width_sum(x, values, rows)
 
-    def level(shape: Shape) -> float:
-        # within the solver's tolerance: _fitted below settles the last digits
-        inside = max(times(shape)) <= t3 * (1.0 + 1e-9)
-        return max(_unit_accelerations(shape)) if inside else math.inf
+    levels: dict = {}
 
-    candidates = [anchor or ASYMMETRIC_SHAPE] + _searched(
+    def level(shape: Shape) -> float:
+        # within the solver's tolerance: limited_optimum's _fitted settles the last digits
+        if shape not in levels:
+            inside = max(times(shape)) <= t3 * (1.0 + 1e-9)
+            levels[shape] = max(_unit_accelerations(shape)) if inside else math.inf
+        return levels[shape]
+
+    candidates = [ASYMMETRIC_SHAPE] + _searched(
         constraints, (OPTIMAL_SHAPE, ASYMMETRIC_SHAPE, *extra_starts),
         lambda start: max(_unit_accelerations(start)) / OPTIMAL_PEAK_FACTOR)
-    levels = {shape: level(shape) for shape in candidates}
-    inside = sorted((shape for shape in levels if levels[shape] < math.inf), key=levels.get)
-    make = lambda shape: shape.profile(theta0, theta3, t3)  # noqa: E731
-    fastest = None
-    if anchor is None and not (inside and fits(make(inside[0]), others, motor)):
-        # the nanosecond grid can leave the best result a rounding error outside: another
-        # result whose profile fits will do as the anchor, and the minimum-time shape, run
-        # slower (it then meets the limits at any t3 past its own), where none does
-        anchor = next((shape for shape in inside[1:] if fits(make(shape), others, motor)),
-                      None)
-        if anchor is None:
-            fastest = minimum_time(theta0, theta3, others, motor, extra_starts)
-            if fastest.t3 > t3:
-                return None, fastest
-            anchor = shape_of(fastest)
-            levels[anchor] = level(anchor)
-            inside = sorted([*inside, anchor], key=levels.get)
-    # without an anchor, the best result's profile fits already
-    found = inside[0] if inside else anchor
-    profile = make(found) if anchor is None else _fitted(found, anchor, make, others, motor)
-    return (profile if fits(profile, limits, motor) else None), fastest
-
-
-def _anchor(theta0: float, theta3: float, t3: float, limits: Limits,
-            motor: MotorParameters) -> Optional[Shape]:
-    """ASYMMETRIC_SHAPE if its profile of duration t3 meets the limits exactly, else None
-    (the minimum-time shape is then the anchor, if one is needed)."""
-    if fits(ASYMMETRIC_SHAPE.profile(theta0, theta3, t3), limits, motor):
-        return ASYMMETRIC_SHAPE
-    return None
+    return sorted((shape for shape in dict.fromkeys(candidates) if level(shape) < math.inf),
+                  key=level), level
 
 
 def slowed_down(profile: Profile, t3: float) -> Profile:
