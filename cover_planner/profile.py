@@ -188,8 +188,8 @@ class Profile:
         if decel_phase != accel_phase:
             peaks = Peaks(*map(max, accel, phase_peaks(*decel_phase, -1.0, *constants)))
         elif one_signed_acceleration(motion):
-            # mirror-image phases (the closed-form optimum, the paper's family) share their
-            # velocity and have opposite accelerations: where the two share a sign, the
+            # mirror-image phases (the closed-form optimum) share their velocity and have
+            # opposite accelerations: where velocity and acceleration share a sign, the
             # deceleration's |v - Tm a| and |f v - J a| are at most the acceleration's
             # |v + Tm a| and |f v + J a|, so the acceleration phase has every peak
             peaks = Peaks(*accel)
