@@ -379,9 +379,9 @@ def bystander_kills(deployment: Deployment, count: int, tries: int = 1,
                     join_grace: float = DISCOVERY_GRACE) -> list[Move]:
     """Each time a new bystander, SIGKILLed mid-motion; the move starts join_grace s after the
     bystander receives. A move that ended before the kill is not what this scenario
-    measures (on this machine, a stall of the machine itself: README, "the stalls that were
-    left"): it is kept in the list and, up to `tries` moves per kill, tried again with a new
-    bystander. Every move is returned, in order."""
+    measures (on this machine, a stall of the machine itself: doc/deployment.md, "the
+    stalls that were left"): it is kept in the list and, up to `tries` moves per kill, tried
+    again with a new bystander. Every move is returned, in order."""
     moves = []
     for _ in range(count):
         for _ in range(tries):

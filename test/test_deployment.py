@@ -105,8 +105,9 @@ def test_a_bystander_killed_mid_motion_stalls_nothing(system):
     Fast DDS shared memory with the bystanders, so their death can stall the monitor itself
     (once 334 ms in CI, while the controller's feedback in that move stayed within 30 ms).
     A move that ended before its kill, 1 s after a bystander joined, met a stall of the
-    machine itself (README, "the stalls that were left"): reported, tried again, and allowed
-    JOIN_FAILURES_ALLOWED times (1 move in 25 over 31 runs here, 2 in 12 in two later ones)."""
+    machine itself (doc/deployment.md, "the stalls that were left"): reported, tried again,
+    and allowed JOIN_FAILURES_ALLOWED times (1 move in 25 over 31 runs here, 2 in 12 in two
+    later ones)."""
     nodes_alive(system)
     moves = bystander_kills(system, BYSTANDER_KILLS, tries=1 + JOIN_FAILURES_ALLOWED)
     report('bystander SIGKILLed mid-motion', moves)
