@@ -90,45 +90,37 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
     four shape parameters and an acceleration level, with every phase's
     acceleration below the level and every phase's shortest time under the
     other limits (family.phase_times) within t3, from the closed-form optimum
-    and ASYMMETRIC_SHAPE. A result a rounding error outside its limits moves
-    toward an anchor, a shape that meets them at t3, until its exact peaks fit
-    (feasible_edge): ASYMMETRIC_SHAPE where it does, else another result that
-    does, else the minimum-time shape. That one is computed only when it is
-    needed: for such a result, or when no result is within t3 (to say that t3 is
-    too short, or to fall back on it).
+    and an anchor, a shape that meets them at t3: ASYMMETRIC_SHAPE where it
+    does, else the minimum-time shape (computed only then, or to say that t3
+    is too short). A result a rounding error outside its limits moves toward
+    the anchor until its exact peaks fit (feasible_edge).
+
+    The minimum-time shape is needed as a start, not only as the anchor: a search that
+    computed it only for the anchor, when no result fitted, fell short near the shortest
+    time (t3 1.001 x of it) by up to 1.5 % in 2 of 60 random cases (bench_family, seed 9).
     """
     others = limits.without('acceleration')
     best = optimal_profile(theta0, theta3, t3)
     if fits(best, others, motor):
         return (best if fits(best, limits, motor) else None), None
     make = lambda shape: shape.profile(theta0, theta3, t3)  # noqa: E731
-    anchor = ASYMMETRIC_SHAPE if fits(make(ASYMMETRIC_SHAPE), others, motor) else None
-    ranked, level = _least_accelerations(abs(theta3 - theta0), t3, others, motor,
-                                         extra_starts)
-    fastest = None
-    if anchor is None and not (ranked and fits(make(ranked[0]), others, motor)):
-        # the nanosecond grid can leave the best result a rounding error outside: another
-        # result whose profile fits will do as the anchor, and the minimum-time shape, run
-        # slower (it then meets the limits at any t3 past its own), where none does
-        anchor = next((shape for shape in ranked[1:] if fits(make(shape), others, motor)),
-                      None)
-        if anchor is None:
-            fastest = minimum_time(theta0, theta3, others, motor, extra_starts)
-            if fastest.t3 > t3:
-                return None, fastest
-            anchor = shape_of(fastest)
-            ranked = sorted([*ranked, anchor], key=level)
-    # without an anchor, the best result's profile fits already
-    found = ranked[0] if ranked else anchor
-    profile = make(found) if anchor is None else _fitted(found, anchor, make, others, motor)
+    anchor, fastest = ASYMMETRIC_SHAPE, None
+    if not fits(make(anchor), others, motor):
+        fastest = minimum_time(theta0, theta3, others, motor, extra_starts)
+        if fastest.t3 > t3:
+            return None, fastest
+        anchor = shape_of(fastest)
+    found = _least_acceleration(abs(theta3 - theta0), t3, others, motor,
+                                (anchor, *extra_starts))
+    profile = _fitted(found, anchor, make, others, motor)
     return (profile if fits(profile, limits, motor) else None), fastest
 
 
-def _least_accelerations(distance: float, t3: float, limits: Limits, motor: MotorParameters,
-                         extra_starts: tuple) -> tuple[list, Callable[[Shape], float]]:
-    """The shapes of least peak acceleration SLSQP finds with every phase's shortest time
-    under the limits within t3, and ASYMMETRIC_SHAPE: those within t3 (to the solver's
-    tolerance), least peak acceleration first; and that ranking's key (inf outside t3)."""
+def _least_acceleration(distance: float, t3: float, limits: Limits, motor: MotorParameters,
+                        starts: tuple) -> Shape:
+    """The shape of least peak acceleration with every phase's shortest time under the
+    limits within t3 (to the solver's tolerance), of starts[0] and what SLSQP finds from
+    the closed-form optimum and starts; starts[0] must be within t3."""
     times = PhaseTimes(distance, limits, motor)
     # the search aims a little inside t3, so that its result's exact peaks fit
     target = t3 * (1.0 - SEARCH_MARGIN)
@@ -147,20 +139,15 @@ def _least_accelerations(distance: float, t3: float, limits: Limits, motor: Moto
             [1.0 - t / target for t in last]
         return _with_width_sum(x, values, rows)
 
-    levels: dict = {}
-
     def level(shape: Shape) -> float:
         # within the solver's tolerance: limited_optimum's _fitted settles the last digits
-        if shape not in levels:
-            inside = max(times(shape)) <= t3 * (1.0 + 1e-9)
-            levels[shape] = max(_unit_accelerations(shape)) if inside else math.inf
-        return levels[shape]
+        inside = max(times(shape)) <= t3 * (1.0 + 1e-9)
+        return max(_unit_accelerations(shape)) if inside else math.inf
 
-    candidates = [ASYMMETRIC_SHAPE] + _searched(
-        constraints, (OPTIMAL_SHAPE, ASYMMETRIC_SHAPE, *extra_starts),
+    candidates = [starts[0]] + _searched(
+        constraints, (OPTIMAL_SHAPE, *starts),
         lambda start: max(_unit_accelerations(start)) / OPTIMAL_PEAK_FACTOR)
-    return sorted((shape for shape in dict.fromkeys(candidates) if level(shape) < math.inf),
-                  key=level), level
+    return min(candidates, key=level)
 
 
 def slowed_down(profile: Profile, t3: float) -> Profile:
