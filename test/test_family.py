@@ -16,7 +16,7 @@ from scipy import optimize
 from cover_planner.family import Shape, phase_times, shape_of, shortest_time
 from cover_planner.limits import Limits
 from cover_planner.motor import MotorParameters
-from cover_planner.optimal import best_within_limits, minimum_time
+from cover_planner.optimal import best_within_limits, limited_optimum, minimum_time
 from cover_planner.profile import Profile
 
 MOTOR = MotorParameters()
@@ -195,3 +195,43 @@ def test_a_shape_that_covers_no_distance_takes_forever():
     gradients = []
     times = phase_times(Shape(1.0, 1.0, 0.4, 0.6), 1.0, limits, MOTOR, gradients=gradients)
     assert times == [math.inf] * 4 and len(gradients) == 4
+
+
+#: a start with short phases and a long cruise, which bench_family's wider search has and
+#: the package's does not
+NARROW = Shape(0.15, 0.15, 0.6, 0.6)
+#: bench_family seed 8 at 1.01 x the shortest time: the package's search falls short of one
+#: with NARROW added by 0.5 % (min-time) and 3.1 % (fixed time)
+SHORT_OF_A_NARROW_START = [
+    (5.477074652252595, Limits(velocity=11.930029368133244, acceleration=294.28798612357326,
+                               jerk=19288.424126607075, voltage=7.071155526990525,
+                               torque=1.6835070392635356), None),
+    (1.1361569262105757, Limits(acceleration=813.5184525632994, jerk=94519.25856396825,
+                                voltage=13.7140274299757), 0.099123)]
+
+
+@pytest.mark.xfail(strict=True, reason='known shortfall: the search has no narrow start, and '
+                   'adding one breaks the fit toward the anchor at 1.001 x (README, '
+                   'doc/performance.md)')
+@pytest.mark.parametrize('move, limits, t3', SHORT_OF_A_NARROW_START)
+def test_the_search_is_never_short_of_one_with_a_narrow_start_too(move, limits, t3):
+    if t3 is None:
+        found = minimum_time(0.0, move, limits, MOTOR).t3
+        wider = minimum_time(0.0, move, limits, MOTOR, (NARROW,)).t3
+    else:
+        found = best_within_limits(0.0, move, t3, limits, MOTOR).peaks(MOTOR).acceleration
+        wider = limited_optimum(0.0, move, t3, limits, MOTOR, (NARROW,))[0].peaks(
+            MOTOR).acceleration
+    assert found <= wider * (1 + 1e-4), (found, wider)
+
+
+def test_fixed_time_just_past_the_shortest_time_is_planned():
+    """bench_family seed 9 at 1.001 x the shortest time, where a search with NARROW among
+    its starts returned no plan: its best result sat 3.8e-10 outside the voltage limit,
+    and the fit toward the minimum-time anchor went on to 1.3 x the acceleration limit."""
+    move = 0.5495112091813451
+    limits = Limits(velocity=24.923470720093558, acceleration=654.0889730139504,
+                    voltage=9.781021685570877)
+    assert minimum_time(0.0, move, limits, MOTOR).t3 * 1.001 <= 0.073245
+    found = best_within_limits(0.0, move, 0.073245, limits, MOTOR)
+    assert found is not None and limits.worst(found.peaks(MOTOR))[1] <= 1.0
