@@ -185,17 +185,18 @@ class Profile:
         decel_phase = (self.theta3 - self.theta2, v * decel_width, decel_width)
         motion = motion_coefficients(*accel_phase)
         accel = phase_peaks(*accel_phase, 1.0, *constants, motion=motion)
-        if decel_phase != accel_phase:
-            peaks = Peaks(*map(max, accel, phase_peaks(*decel_phase, -1.0, *constants)))
-        elif one_signed_acceleration(motion):
-            # mirror-image phases (the closed-form optimum) share their velocity and have
-            # opposite accelerations: where velocity and acceleration share a sign, the
-            # deceleration's |v - Tm a| and |f v - J a| are at most the acceleration's
-            # |v + Tm a| and |f v + J a|, so the acceleration phase has every peak
+        # mirror-image phases (the closed-form optimum) share their motion, and so their
+        # velocity, acceleration and jerk peaks
+        mirrored = decel_phase == accel_phase
+        if mirrored and one_signed_acceleration(motion):
+            # and where velocity and acceleration share a sign, the deceleration's
+            # |v - Tm a| and |f v - J a| are at most the acceleration's |v + Tm a| and
+            # |f v + J a|, so the acceleration phase has every peak
             peaks = Peaks(*accel)
         else:
+            shared = dict(mirror=accel, motion=motion) if mirrored else {}
             peaks = Peaks(*map(max, accel, phase_peaks(*decel_phase, -1.0, *constants,
-                                                       mirror=accel, motion=motion)))
+                                                       **shared)))
         self.__dict__['_peaks'] = (motor, peaks)
         return peaks
 
