@@ -4,11 +4,11 @@
 client that plays the drive: it publishes joint_states at 100 Hz at the last trajectory's
 end and reports each trajectory as succeeded. "floor": the same client and
 trigger_floor.py's node (in this process, or as a process), which only publishes a prebuilt
-trajectory and answers: what rclpy and DDS alone cost here. The other rows: the full closed loop in realtime (sim and controller at
-1 kHz, as bench_loop.py), in one process and as three processes, with the planner's
-defaults (closed-form optimum, 0.2 s) and in min-time mode (Table I limits). "planned on
-request" turns plan-ahead off (in one process only: the planner's PlanCache then plans
-every request when it comes).
+trajectory and answers: what rclpy and DDS alone cost here. The other rows: the full closed
+loop in realtime (sim and controller at 1 kHz, as bench_loop.py), in one process and as
+three processes, with the planner's defaults (closed-form optimum, 0.2 s) and in min-time
+mode (Table I limits). "planned on request" turns plan-ahead off (in one process only: the
+planner's PlanCache then plans every request when it comes).
 Machines here are shared and noisy: compare rows of one run.
 Run: .venv/bin/python bench/bench_latency.py [--cycles N] [--domain ID]
 """

@@ -9,13 +9,7 @@ import numpy as np
 
 def timed(function: Callable[[], object], repeat: int) -> np.ndarray:
     """Seconds taken by each of repeat calls of function, after one call to warm up."""
-    function()
-    samples = np.empty(repeat)
-    for i in range(repeat):
-        start = time.perf_counter()
-        function()
-        samples[i] = time.perf_counter() - start
-    return samples
+    return timed_together({'': (function, 1)}, repeat)['']
 
 
 def timed_together(functions: Mapping[str, tuple[Callable[[], object], int]],
