@@ -110,17 +110,17 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
         if fastest.t3 > t3:
             return None, fastest
         anchor = shape_of(fastest)
-    found = _least_acceleration(abs(theta3 - theta0), t3, others, motor,
-                                (anchor, *extra_starts))
+    found = _least_acceleration(abs(theta3 - theta0), t3, others, motor, anchor,
+                                extra_starts)
     profile = _fitted(found, anchor, make, others, motor)
     return (profile if fits(profile, limits, motor) else None), fastest
 
 
 def _least_acceleration(distance: float, t3: float, limits: Limits, motor: MotorParameters,
-                        starts: tuple) -> Shape:
+                        anchor: Shape, extra_starts: tuple) -> Shape:
     """The shape of least peak acceleration with every phase's shortest time under the
-    limits within t3 (to the solver's tolerance), of starts[0] and what SLSQP finds from
-    the closed-form optimum and starts; starts[0] must be within t3."""
+    limits within t3 (to the solver's tolerance), of the anchor (which is within t3) and
+    what SLSQP finds from the closed-form optimum, the anchor and extra_starts."""
     times = PhaseTimes(distance, limits, motor)
     # the search aims a little inside t3, so that its result's exact peaks fit
     target = t3 * (1.0 - SEARCH_MARGIN)
@@ -144,8 +144,8 @@ def _least_acceleration(distance: float, t3: float, limits: Limits, motor: Motor
         inside = max(times(shape)) <= t3 * (1.0 + 1e-9)
         return max(_unit_accelerations(shape)) if inside else math.inf
 
-    candidates = [starts[0]] + _searched(
-        constraints, (OPTIMAL_SHAPE, *starts),
+    candidates = [anchor] + _searched(
+        constraints, (OPTIMAL_SHAPE, anchor, *extra_starts),
         lambda start: max(_unit_accelerations(start)) / OPTIMAL_PEAK_FACTOR)
     return min(candidates, key=level)
 
