@@ -110,17 +110,39 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
         if fastest.t3 > t3:
             return None, fastest
         anchor = shape_of(fastest)
-    found = _least_acceleration(abs(theta3 - theta0), t3, others, motor, anchor,
-                                extra_starts)
-    profile = _fitted(found, anchor, make, others, motor)
+    ranked = _least_acceleration(abs(theta3 - theta0), t3, others, motor, anchor,
+                                 extra_starts)
+    profile = _best_fitted(ranked, anchor, make, others, motor)
     return (profile if fits(profile, limits, motor) else None), fastest
 
 
+def _best_fitted(ranked: list, anchor: Shape, make: Callable[[Shape], Profile],
+                 limits: Limits, motor: MotorParameters) -> Profile:
+    """The least peak acceleration of the (level, shape) pairs' fitted profiles (_fitted),
+    fitting them in order of level until the next level cannot beat the best.
+
+    The least level alone is not enough: a result a rounding error outside its limits
+    can lie where the way to the anchor climbs steeply (one 3.8e-10 outside the voltage
+    limit fitted at 1.3 x the acceleration of another result, bench_family seed 9 at
+    1.001 x the shortest time)."""
+    best, least = None, math.inf
+    for level, shape in ranked:
+        if level >= least:
+            break
+        profile = _fitted(shape, anchor, make, limits, motor)
+        unit = profile.peaks(motor).acceleration * profile.t3 ** 2 / \
+            abs(profile.theta3 - profile.theta0)
+        if unit < least:
+            best, least = profile, unit
+    return best
+
+
 def _least_acceleration(distance: float, t3: float, limits: Limits, motor: MotorParameters,
-                        anchor: Shape, extra_starts: tuple) -> Shape:
-    """The shape of least peak acceleration with every phase's shortest time under the
-    limits within t3 (to the solver's tolerance), of the anchor (which is within t3) and
-    what SLSQP finds from the closed-form optimum, the anchor and extra_starts."""
+                        anchor: Shape, extra_starts: tuple) -> list:
+    """(peak acceleration of a unit move in unit time, shape) of the anchor (which is
+    within t3) and of what SLSQP finds from the closed-form optimum, the anchor and
+    extra_starts with every phase's shortest time under the limits within t3 (to the
+    solver's tolerance), least first."""
     times = PhaseTimes(distance, limits, motor)
     # the search aims a little inside t3, so that its result's exact peaks fit
     target = t3 * (1.0 - SEARCH_MARGIN)
@@ -144,10 +166,15 @@ def _least_acceleration(distance: float, t3: float, limits: Limits, motor: Motor
         inside = max(times(shape)) <= t3 * (1.0 + 1e-9)
         return max(_unit_accelerations(shape)) if inside else math.inf
 
+    start_level = lambda start: max(_unit_accelerations(start)) / OPTIMAL_PEAK_FACTOR  # noqa: E731
     candidates = [anchor] + _searched(
-        constraints, (OPTIMAL_SHAPE, anchor, *extra_starts),
-        lambda start: max(_unit_accelerations(start)) / OPTIMAL_PEAK_FACTOR)
-    return min(candidates, key=level)
+        constraints, (OPTIMAL_SHAPE, anchor, NARROW_SHAPE, *extra_starts), start_level)
+    # as in minimum_time, SLSQP can stop early; run again from the best, with a fresh
+    # Hessian (8e-4 short once, bench_family seed 8 at 1.01 x the shortest time)
+    best = min(candidates, key=level)
+    candidates.append(_slsqp(constraints, best, start_level(best), _box_of(best)))
+    ranked = sorted((level(shape), index, shape) for index, shape in enumerate(candidates))
+    return [(value, shape) for value, _, shape in ranked if value < math.inf]
 
 
 def slowed_down(profile: Profile, t3: float) -> Profile:
@@ -365,7 +392,7 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
         rows = [[-g / scale for g in gradient] + [1.0] for gradient in gradients]
         return _with_width_sum(x, [x[4] - t / scale for t in last], rows)
 
-    starts = (OPTIMAL_SHAPE, ASYMMETRIC_SHAPE, *extra_starts)
+    starts = (OPTIMAL_SHAPE, ASYMMETRIC_SHAPE, NARROW_SHAPE, *extra_starts)
     best = min([*starts, *_searched(constraints, starts, lambda s: duration(s) / scale)],
                key=duration)
     # SLSQP can stop early where a phase's peak changes its argmax (1e-5 short in 2 random
@@ -382,6 +409,10 @@ OPTIMAL_SHAPE = Shape(0.5, 0.5, 1.0 / OPTIMAL_VELOCITY_RATIO, 1.0 / OPTIMAL_VELO
 UNIT_ACCELERATION = Limits(acceleration=1.0)
 #: a shorter deceleration phase that overshoots a11 a little: where voltage binds
 ASYMMETRIC_SHAPE = Shape(0.35, 0.45, 0.6, 0.7)
+#: short phases and a long cruise: where a velocity or voltage limit binds long before the
+#: others, the best shapes lie there, a local minimum apart (without it the search fell 0.5 %
+#: short in min-time and 3.1 % in fixed time, bench_family seed 8 at 1.01 x)
+NARROW_SHAPE = Shape(0.15, 0.15, 0.6, 0.6)
 #: (1 - ratio) times a unit phase's peak acceleration, the time a phase under an acceleration
 #: limit loses against cruising, is least at this ratio; with a torque limit the least time
 #: has both phases near it, a local minimum apart from the one at the kink (RATIO_KINK)

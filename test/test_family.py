@@ -7,6 +7,7 @@ for min-time, differential evolution looks for any member within the limits in
 the limits looks for a lower peak acceleration. The product must never be worse
 than either by more than 1e-4.
 """
+import itertools
 import math
 
 import numpy as np
@@ -69,20 +70,54 @@ KINKED = [(5.829676, Limits(voltage=5.450907, torque=0.492396)),
           (3.836784, Limits(voltage=3.923742, torque=1.800578)),
           (2.834815, Limits(acceleration=377.771156, jerk=49757.001397, voltage=4.47943)),
           (6.053097, Limits(acceleration=563.010645, jerk=77615.535457, voltage=14.113679))]
+#: bench_family seed 8, where a search without a start with short phases and a long cruise
+#: (optimal.NARROW_SHAPE) fell 0.5 % short in min-time and, at 1.01 x the shortest time,
+#: 3.1 % short in fixed time
+NARROW = [(5.477074652252595, Limits(velocity=11.930029368133244, acceleration=294.28798612357326,
+                                     jerk=19288.424126607075, voltage=7.071155526990525,
+                                     torque=1.6835070392635356)),
+          (1.1361569262105757, Limits(acceleration=813.5184525632994, jerk=94519.25856396825,
+                                      voltage=13.7140274299757))]
 
 
-@pytest.mark.parametrize('move, limits', CASES + KINKED)
+def least_worst(move, t3, limits):
+    """The least worst peak / limit ratio a global search (differential evolution, which the
+    kinks of the peaks do not stop) finds among members of duration t3: > 1 if it finds
+    none within the limits. It searches the deceleration phase's width as a fraction of
+    what the acceleration phase leaves, so that profiles without a cruise phase (where
+    the best can lie) are on the bounds of its box."""
+    return optimize.differential_evolution(
+        lambda x: worst((x[0], x[1] * (1 - x[0]), x[2], x[3]), move, t3, limits),
+        [(0.01, 0.99), (0.01, 1.0), (0.0, 1.0), (1.0, 3.0)], seed=0, tol=1e-10, maxiter=300,
+        popsize=20, polish=False).fun
+
+
+@pytest.mark.parametrize('move, limits', CASES + KINKED + NARROW)
 def test_min_time_is_never_worse_than_a_free_search(move, limits):
-    """No member of the family meets the limits in 1e-4 less time: a global search
-    (differential evolution, which the kinks of the peaks do not stop) finds none."""
+    """No member of the family meets the limits in 1e-4 less time."""
     found = minimum_time(0.0, move, limits, MOTOR)
     assert limits.worst(found.peaks(MOTOR))[1] <= 1.0
-    shorter = found.t3 / (1 + 1e-4)
-    least = optimize.differential_evolution(
-        lambda x: worst(x, move, shorter, limits) if x[0] + x[1] <= 1 else 10.0,
-        [(0.01, 1.0), (0.01, 1.0), (0.0, 1.0), (1.0, 3.0)], seed=0, tol=1e-10, maxiter=300,
-        popsize=20, polish=False).fun
+    least = least_worst(move, found.t3 / (1 + 1e-4), limits)
     assert least > 1.0, (found.t3, least)
+
+
+#: bench_family's wider search: 81 more starts, every combination of these widths and ratios
+WIDER = tuple(Shape(*widths, *ratios) for widths in itertools.product((0.15, 0.3, 0.5), repeat=2)
+              for ratios in itertools.product((0.45, 0.6, 0.85), repeat=2))
+
+
+@pytest.mark.parametrize('move, limits', NARROW)
+def test_fixed_time_with_limits_is_never_worse_than_a_wider_search(move, limits):
+    """No lower peak acceleration by more than 1e-4 from 81 more starts, at 1.01 x the
+    shortest time. Neither search above finds the best here (a ridge without a cruise
+    phase, as narrow as 1e-3 of the move in theta1): Nelder-Mead stopped at 757 and
+    differential evolution at 1.00002 x a limit, where the package's old 740 was 3 %
+    above the 719 that the wider start grid finds."""
+    t3 = round(minimum_time(0.0, move, limits, MOTOR).t3 * 1.01, 6)
+    found = best_within_limits(0.0, move, t3, limits, MOTOR)
+    assert found is not None and limits.worst(found.peaks(MOTOR))[1] <= 1.0
+    wider = limited_optimum(0.0, move, t3, limits, MOTOR, WIDER)[0]
+    assert found.peaks(MOTOR).acceleration <= wider.peaks(MOTOR).acceleration * (1 + 1e-4)
 
 
 #: random cases close to the shortest time where the search's result sat a rounding error
@@ -197,38 +232,11 @@ def test_a_shape_that_covers_no_distance_takes_forever():
     assert times == [math.inf] * 4 and len(gradients) == 4
 
 
-#: a start with short phases and a long cruise, which bench_family's wider search has and
-#: the package's does not
-NARROW = Shape(0.15, 0.15, 0.6, 0.6)
-#: bench_family seed 8 at 1.01 x the shortest time: the package's search falls short of one
-#: with NARROW added by 0.5 % (min-time) and 3.1 % (fixed time)
-SHORT_OF_A_NARROW_START = [
-    (5.477074652252595, Limits(velocity=11.930029368133244, acceleration=294.28798612357326,
-                               jerk=19288.424126607075, voltage=7.071155526990525,
-                               torque=1.6835070392635356), None),
-    (1.1361569262105757, Limits(acceleration=813.5184525632994, jerk=94519.25856396825,
-                                voltage=13.7140274299757), 0.099123)]
-
-
-@pytest.mark.xfail(strict=True, reason='known shortfall: the search has no narrow start, and '
-                   'adding one breaks the fit toward the anchor at 1.001 x (README, '
-                   'doc/performance.md)')
-@pytest.mark.parametrize('move, limits, t3', SHORT_OF_A_NARROW_START)
-def test_the_search_is_never_short_of_one_with_a_narrow_start_too(move, limits, t3):
-    if t3 is None:
-        found = minimum_time(0.0, move, limits, MOTOR).t3
-        wider = minimum_time(0.0, move, limits, MOTOR, (NARROW,)).t3
-    else:
-        found = best_within_limits(0.0, move, t3, limits, MOTOR).peaks(MOTOR).acceleration
-        wider = limited_optimum(0.0, move, t3, limits, MOTOR, (NARROW,))[0].peaks(
-            MOTOR).acceleration
-    assert found <= wider * (1 + 1e-4), (found, wider)
-
-
 def test_fixed_time_just_past_the_shortest_time_is_planned():
-    """bench_family seed 9 at 1.001 x the shortest time, where a search with NARROW among
-    its starts returned no plan: its best result sat 3.8e-10 outside the voltage limit,
-    and the fit toward the minimum-time anchor went on to 1.3 x the acceleration limit."""
+    """bench_family seed 9 at 1.001 x the shortest time, where the search with
+    optimal.NARROW_SHAPE among its starts first returned no plan: its best result sat
+    3.8e-10 outside the voltage limit, and the fit toward the minimum-time anchor went on
+    to 1.3 x the acceleration limit. Every result is now fitted in turn."""
     move = 0.5495112091813451
     limits = Limits(velocity=24.923470720093558, acceleration=654.0889730139504,
                     voltage=9.781021685570877)
