@@ -30,6 +30,7 @@ helps the deceleration).
 """
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Callable, Optional
 
@@ -110,25 +111,29 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
         if fastest.t3 > t3:
             return None, fastest
         anchor = shape_of(fastest)
-    ranked = _least_acceleration(abs(theta3 - theta0), t3, others, motor, anchor,
-                                 extra_starts)
-    profile = _best_fitted(ranked, anchor, make, others, motor)
+    ranked, inside = _least_acceleration(abs(theta3 - theta0), t3, others, motor, anchor,
+                                         extra_starts)
+    profile = _best_fitted(ranked, inside, anchor, make, others, motor)
     return (profile if fits(profile, limits, motor) else None), fastest
 
 
-def _best_fitted(ranked: list, anchor: Shape, make: Callable[[Shape], Profile],
-                 limits: Limits, motor: MotorParameters) -> Profile:
-    """The least peak acceleration of the (level, shape) pairs' fitted profiles (_fitted),
-    fitting them in order of level until the next level cannot beat the best.
+def _best_fitted(ranked: list, inside: Callable[[Shape, float], Shape], anchor: Shape,
+                 make: Callable[[Shape], Profile], limits: Limits,
+                 motor: MotorParameters) -> Profile:
+    """The least peak acceleration of the (level, shape) pairs' profiles, in order of level
+    until the next cannot beat the best by more than RESOLVED_LOSS: make(shape) where it
+    fits the limits, else make(inside(shape, margin)) for the first of RESOLVED_MARGINS
+    that fits, else make(shape) moved toward the anchor until it fits (_fitted).
 
-    The least level alone is not enough: a result a rounding error outside its limits
-    can lie where the way to the anchor climbs steeply (one 3.8e-10 outside the voltage
-    limit fitted at 1.3 x the acceleration of another result, bench_family seed 9 at
-    1.001 x the shortest time)."""
+    A result a rounding error outside its limits can lie where the way to the anchor climbs
+    steeply: such fits cost 8-11 % more acceleration at 1.001 x the shortest time
+    (bench_family seeds 4, 7 and 8), one 1.3 x the acceleration limit (seed 9)."""
     best, least = None, math.inf
     for level, shape in ranked:
-        if level >= least:
+        if level >= least * (1.0 - RESOLVED_LOSS):
             break
+        tries = itertools.chain((shape,), (inside(shape, margin) for margin in RESOLVED_MARGINS))
+        shape = next((tried for tried in tries if fits(make(tried), limits, motor)), shape)
         profile = _fitted(shape, anchor, make, limits, motor)
         unit = profile.peaks(motor).acceleration * profile.t3 ** 2 / \
             abs(profile.theta3 - profile.theta0)
@@ -138,35 +143,41 @@ def _best_fitted(ranked: list, anchor: Shape, make: Callable[[Shape], Profile],
 
 
 def _least_acceleration(distance: float, t3: float, limits: Limits, motor: MotorParameters,
-                        anchor: Shape, extra_starts: tuple) -> list:
+                        anchor: Shape, extra_starts: tuple
+                        ) -> tuple[list, Callable[[Shape, float], Shape]]:
     """(peak acceleration of a unit move in unit time, shape) of the anchor (which is
     within t3) and of what SLSQP finds from the closed-form optimum, the anchor and
     extra_starts with every phase's shortest time under the limits within t3 (to the
-    solver's tolerance), least first."""
+    solver's tolerance), least first; and the SLSQP run that moves a shape to the best
+    within t3 (1 - margin)."""
     times = PhaseTimes(distance, limits, motor)
-    # the search aims a little inside t3, so that its result's exact peaks fit
-    target = t3 * (1.0 - SEARCH_MARGIN)
 
-    def constraints(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        shape = _evaluated_shape(x)
-        gradients: list = []
-        accelerations = [t * t for t in phase_times(shape, 1.0, UNIT_ACCELERATION, motor,
-                                                    gradients=gradients)]
-        rows = [[-2.0 * math.sqrt(a) * g / OPTIMAL_PEAK_FACTOR for g in gradient] + [1.0]
-                for a, gradient in zip(accelerations, gradients)]
-        gradients = []
-        last = times(shape, gradients)
-        rows += [[-g / target for g in gradient] + [0.0] for gradient in gradients]
-        values = [x[4] - a / OPTIMAL_PEAK_FACTOR for a in accelerations] + \
-            [1.0 - t / target for t in last]
-        return _with_width_sum(x, values, rows)
+    def within(margin: float) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+        # the search aims a little inside t3, so that its result's exact peaks fit
+        target = t3 * (1.0 - margin)
+
+        def constraints(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            shape = _evaluated_shape(x)
+            gradients: list = []
+            accelerations = [t * t for t in phase_times(shape, 1.0, UNIT_ACCELERATION, motor,
+                                                        gradients=gradients)]
+            rows = [[-2.0 * math.sqrt(a) * g / OPTIMAL_PEAK_FACTOR for g in gradient] + [1.0]
+                    for a, gradient in zip(accelerations, gradients)]
+            gradients = []
+            last = times(shape, gradients)
+            rows += [[-g / target for g in gradient] + [0.0] for gradient in gradients]
+            values = [x[4] - a / OPTIMAL_PEAK_FACTOR for a in accelerations] + \
+                [1.0 - t / target for t in last]
+            return _with_width_sum(x, values, rows)
+        return constraints
 
     def level(shape: Shape) -> float:
-        # within the solver's tolerance: limited_optimum's _fitted settles the last digits
+        # within the solver's tolerance: limited_optimum's _best_fitted settles the last digits
         inside = max(times(shape)) <= t3 * (1.0 + 1e-9)
         return max(_unit_accelerations(shape)) if inside else math.inf
 
     start_level = lambda start: max(_unit_accelerations(start)) / OPTIMAL_PEAK_FACTOR  # noqa: E731
+    constraints = within(SEARCH_MARGIN)
     candidates = [anchor] + _searched(
         constraints, (OPTIMAL_SHAPE, anchor, NARROW_SHAPE, *extra_starts), start_level)
     # as in minimum_time, SLSQP can stop early; run again from the best, with a fresh
@@ -174,7 +185,9 @@ def _least_acceleration(distance: float, t3: float, limits: Limits, motor: Motor
     best = min(candidates, key=level)
     candidates.append(_slsqp(constraints, best, start_level(best), _box_of(best)))
     ranked = sorted((level(shape), index, shape) for index, shape in enumerate(candidates))
-    return [(value, shape) for value, _, shape in ranked if value < math.inf]
+    return ([(value, shape) for value, _, shape in ranked if value < math.inf],
+            lambda shape, margin: _slsqp(within(margin), shape, start_level(shape),
+                                         _box_of(shape)))
 
 
 def slowed_down(profile: Profile, t3: float) -> Profile:
@@ -234,6 +247,13 @@ def _fitted(shape: Shape, anchor: Shape, make: Callable[[Shape], Profile], limit
 #: outside, and the way to the anchor can first climb at a kink (9 % more acceleration
 #: once). It costs 4e-9 of the peak acceleration, and a binding limit binds to 2e-9.
 SEARCH_MARGIN = 2e-9
+#: a fixed-time result whose exact peaks do not fit is searched again within t3 (1 - margin),
+#: each margin in turn until the result's exact peaks fit. The nanosecond grid
+#: moves a phase 24 ms wide by 4e-8 of its width, and its jerk peak by 1.2e-7: a fit can
+#: need 1e-7, and cost 1e-5 of the peak acceleration (bench_family seed 7 at 1.001 x)
+RESOLVED_MARGINS = (1e-8, 1e-7, 1e-6)
+#: results that cannot beat the best so far by this are not searched again
+RESOLVED_LOSS = 1e-6
 #: a blend toward the anchor above this is refined to the exact crossing (below it, the
 #: shape moves by less than 1e-6 of the way and its peak acceleration by less than that)
 REFINED_BLEND = 1e-6

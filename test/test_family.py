@@ -106,14 +106,29 @@ WIDER = tuple(Shape(*widths, *ratios) for widths in itertools.product((0.15, 0.3
               for ratios in itertools.product((0.45, 0.6, 0.85), repeat=2))
 
 
-@pytest.mark.parametrize('move, limits', NARROW)
-def test_fixed_time_with_limits_is_never_worse_than_a_wider_search(move, limits):
-    """No lower peak acceleration by more than 1e-4 from 81 more starts, at 1.01 x the
-    shortest time. Neither search above finds the best here (a ridge without a cruise
-    phase, as narrow as 1e-3 of the move in theta1): Nelder-Mead stopped at 757 and
-    differential evolution at 1.00002 x a limit, where the package's old 740 was 3 %
-    above the 719 that the wider start grid finds."""
-    t3 = round(minimum_time(0.0, move, limits, MOTOR).t3 * 1.01, 6)
+#: bench_family at 1.001 x the shortest time, where the search's best results sat a rounding
+#: error outside the voltage limit, and their fits toward the minimum-time shape returned no
+#: plan (seeds 4 and 8) or cost 11 % more acceleration (seed 7)
+EDGE = [(math.radians(124.09628741427329), Limits(acceleration=652.3822000408309,
+                                                  jerk=57257.832572128675,
+                                                  voltage=15.959409898915665)),
+        (math.radians(296.46645716376423), Limits(acceleration=947.4964317880462,
+                                                  jerk=81415.74635039925,
+                                                  voltage=23.584451716960263)),
+        (math.radians(289.72298518903574), Limits(acceleration=547.1389453264185,
+                                                  jerk=91647.90807497251,
+                                                  voltage=3.9796969970316307))]
+
+
+@pytest.mark.parametrize('move, limits, slack', [(*case, 1.01) for case in NARROW] +
+                         [(*case, 1.001) for case in EDGE])
+def test_fixed_time_with_limits_is_never_worse_than_a_wider_search(move, limits, slack):
+    """No lower peak acceleration by more than 1e-4 from 81 more starts. Neither search
+    above finds the best of NARROW's second case (a ridge without a cruise phase, as narrow
+    as 1e-3 of the move in theta1): Nelder-Mead stopped at 757 and differential evolution
+    at 1.00002 x a limit, where the package's old 740 was 3 % above the 719 that the wider
+    start grid finds."""
+    t3 = round(minimum_time(0.0, move, limits, MOTOR).t3 * slack, 6)
     found = best_within_limits(0.0, move, t3, limits, MOTOR)
     assert found is not None and limits.worst(found.peaks(MOTOR))[1] <= 1.0
     wider = limited_optimum(0.0, move, t3, limits, MOTOR, WIDER)[0]
