@@ -7,7 +7,8 @@ optimal.best_within_limits at --slack times that shortest time) is compared with
 same search started from 81 more shapes (widths 0.15/0.3/0.5, ratios 0.45/0.6/0.85, each
 in every ratio box), and its compute time is measured. Prints the cases where the package
 falls short of the wider search by more than 1e-6 (relative: duration, or peak
-acceleration), the largest shortfall, and the compute times.
+acceleration; no plan at all counts as infinitely short), the largest shortfall, and the
+compute times.
 Run: .venv/bin/python bench/bench_family.py [--cases N] [--seed S] [--slack K]
 """
 from __future__ import annotations
@@ -70,8 +71,11 @@ def main() -> None:
         mine = best_within_limits(0.0, move, t3, limits, MOTOR)
         seconds['fixed time'].append(time.perf_counter() - started)
         wider = limited_optimum(0.0, move, t3, limits, MOTOR, WIDER)[0]
-        short['fixed time'].append((shortfall(mine.peaks(MOTOR).acceleration,
-                                              wider.peaks(MOTOR).acceleration), move, limits))
+        # no plan where the shortest time says there is one: an infinite shortfall
+        mine, wider = (math.inf if p is None else p.peaks(MOTOR).acceleration
+                       for p in (mine, wider))
+        short['fixed time'].append((shortfall(mine, wider) if mine < math.inf else math.inf,
+                                    move, limits))
     print(f'{args.cases} random cases, seed {args.seed}, fixed time at {args.slack} x the '
           f'shortest time; shortfall against 81 more starts')
     for mode, rows in short.items():
