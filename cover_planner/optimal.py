@@ -93,8 +93,9 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
     other limits (family.phase_times) within t3, from the closed-form optimum
     and an anchor, a shape that meets them at t3: ASYMMETRIC_SHAPE where it
     does, else the minimum-time shape (computed only then, or to say that t3
-    is too short). A result a rounding error outside its limits moves toward
-    the anchor until its exact peaks fit (feasible_edge).
+    is too short). A result a rounding error outside its limits is searched
+    again a little inside t3, and else moves toward the anchor until its exact
+    peaks fit (_best_fitted).
 
     The minimum-time shape is needed as a start, not only as the anchor: a search that
     computed it only for the anchor, when no result fitted, fell short near the shortest
@@ -126,8 +127,8 @@ def _best_fitted(ranked: list, inside: Callable[[Shape, float], Shape], anchor: 
     that fits, else make(shape) moved toward the anchor until it fits (_fitted).
 
     A result a rounding error outside its limits can lie where the way to the anchor climbs
-    steeply: such fits cost 8-11 % more acceleration at 1.001 x the shortest time
-    (bench_family seeds 4, 7 and 8), one 1.3 x the acceleration limit (seed 9)."""
+    steeply: such fits cost 0.5-11 % more acceleration, or passed the acceleration limit,
+    at 1.001 x the shortest time (bench_family seeds 4, 7, 8 and 9)."""
     best, least = None, math.inf
     for level, shape in ranked:
         if level >= least * (1.0 - RESOLVED_LOSS):
@@ -151,25 +152,7 @@ def _least_acceleration(distance: float, t3: float, limits: Limits, motor: Motor
     solver's tolerance), least first; and the SLSQP run that moves a shape to the best
     within t3 (1 - margin)."""
     times = PhaseTimes(distance, limits, motor)
-
-    def within(margin: float) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
-        # the search aims a little inside t3, so that its result's exact peaks fit
-        target = t3 * (1.0 - margin)
-
-        def constraints(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            shape = _evaluated_shape(x)
-            gradients: list = []
-            accelerations = [t * t for t in phase_times(shape, 1.0, UNIT_ACCELERATION, motor,
-                                                        gradients=gradients)]
-            rows = [[-2.0 * math.sqrt(a) * g / OPTIMAL_PEAK_FACTOR for g in gradient] + [1.0]
-                    for a, gradient in zip(accelerations, gradients)]
-            gradients = []
-            last = times(shape, gradients)
-            rows += [[-g / target for g in gradient] + [0.0] for gradient in gradients]
-            values = [x[4] - a / OPTIMAL_PEAK_FACTOR for a in accelerations] + \
-                [1.0 - t / target for t in last]
-            return _with_width_sum(x, values, rows)
-        return constraints
+    within = lambda margin: _acceleration_constraints(times, t3 * (1.0 - margin), motor)  # noqa
 
     def level(shape: Shape) -> float:
         # within the solver's tolerance: limited_optimum's _best_fitted settles the last digits
@@ -177,6 +160,7 @@ def _least_acceleration(distance: float, t3: float, limits: Limits, motor: Motor
         return max(_unit_accelerations(shape)) if inside else math.inf
 
     start_level = lambda start: max(_unit_accelerations(start)) / OPTIMAL_PEAK_FACTOR  # noqa: E731
+    # the search aims a little inside t3, so that its result's exact peaks fit
     constraints = within(SEARCH_MARGIN)
     candidates = [anchor] + _searched(
         constraints, (OPTIMAL_SHAPE, anchor, NARROW_SHAPE, *extra_starts), start_level)
@@ -188,6 +172,27 @@ def _least_acceleration(distance: float, t3: float, limits: Limits, motor: Motor
     return ([(value, shape) for value, _, shape in ranked if value < math.inf],
             lambda shape, margin: _slsqp(within(margin), shape, start_level(shape),
                                          _box_of(shape)))
+
+
+def _acceleration_constraints(times: PhaseTimes, target: float, motor: MotorParameters
+                              ) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """Fixed time's SLSQP constraints at x = (shape, level): every phase's peak acceleration
+    (of a unit move in unit time, over OPTIMAL_PEAK_FACTOR) at most the level, every phase's
+    shortest time under the limits (times) within target, and their Jacobian."""
+    def constraints(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        shape = _evaluated_shape(x)
+        gradients: list = []
+        accelerations = [t * t for t in phase_times(shape, 1.0, UNIT_ACCELERATION, motor,
+                                                    gradients=gradients)]
+        rows = [[-2.0 * math.sqrt(a) * g / OPTIMAL_PEAK_FACTOR for g in gradient] + [1.0]
+                for a, gradient in zip(accelerations, gradients)]
+        gradients = []
+        last = times(shape, gradients)
+        rows += [[-g / target for g in gradient] + [0.0] for gradient in gradients]
+        values = [x[4] - a / OPTIMAL_PEAK_FACTOR for a in accelerations] + \
+            [1.0 - t / target for t in last]
+        return _with_width_sum(x, values, rows)
+    return constraints
 
 
 def slowed_down(profile: Profile, t3: float) -> Profile:

@@ -7,6 +7,7 @@ for min-time, differential evolution looks for any member within the limits in
 the limits looks for a lower peak acceleration. The product must never be worse
 than either by more than 1e-4.
 """
+import dataclasses
 import itertools
 import math
 
@@ -123,16 +124,22 @@ EDGE = [(math.radians(124.09628741427329), Limits(acceleration=652.3822000408309
 @pytest.mark.parametrize('move, limits, slack', [(*case, 1.01) for case in NARROW] +
                          [(*case, 1.001) for case in EDGE])
 def test_fixed_time_with_limits_is_never_worse_than_a_wider_search(move, limits, slack):
-    """No lower peak acceleration by more than 1e-4 from 81 more starts. Neither search
-    above finds the best of NARROW's second case (a ridge without a cruise phase, as narrow
-    as 1e-3 of the move in theta1): Nelder-Mead stopped at 757 and differential evolution
-    at 1.00002 x a limit, where the package's old 740 was 3 % above the 719 that the wider
-    start grid finds."""
+    """No lower peak acceleration by more than 1e-4 from 81 more starts, and no member
+    within the limits with 1e-4 less peak acceleration that differential evolution finds.
+
+    The 81 starts share the package's fit of a result to the limits, and differential
+    evolution misses the best of NARROW's second case (a ridge without a cruise phase, as
+    narrow as 1e-3 of the move in theta1: it stops at 1.00002 x a limit, and Nelder-Mead at
+    757 where the wider start grid finds 718), so each catches what the other cannot."""
     t3 = round(minimum_time(0.0, move, limits, MOTOR).t3 * slack, 6)
     found = best_within_limits(0.0, move, t3, limits, MOTOR)
     assert found is not None and limits.worst(found.peaks(MOTOR))[1] <= 1.0
+    acceleration = found.peaks(MOTOR).acceleration
     wider = limited_optimum(0.0, move, t3, limits, MOTOR, WIDER)[0]
-    assert found.peaks(MOTOR).acceleration <= wider.peaks(MOTOR).acceleration * (1 + 1e-4)
+    assert acceleration <= wider.peaks(MOTOR).acceleration * (1 + 1e-4)
+    least = least_worst(move, t3, dataclasses.replace(limits,
+                                                      acceleration=acceleration / (1 + 1e-4)))
+    assert least > 1.0, (acceleration, least)
 
 
 #: random cases close to the shortest time where the search's result sat a rounding error
