@@ -4,8 +4,9 @@ The oracles search the four free parameters of eq. 10-17 (t1, t3 - t2, theta1 an
 the cruise velocity, asymmetric and unrestricted), scored by Profile.peaks alone:
 for min-time, differential evolution looks for any member within the limits in
 1e-4 less time; for fixed time, a multi-start Nelder-Mead with an exact penalty on
-the limits looks for a lower peak acceleration. The product must never be worse
-than either by more than 1e-4.
+the limits looks for a lower peak acceleration, and near the shortest time the
+same differential evolution and the package's own search from 81 more starts do.
+The product must never be worse than any of them by more than 1e-4.
 """
 import dataclasses
 import itertools
