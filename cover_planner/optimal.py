@@ -91,7 +91,7 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
     four shape parameters and an acceleration level, with every phase's
     acceleration below the level and every phase's shortest time under the
     other limits (family.phase_times) within t3, from the closed-form optimum
-    and an anchor, a shape that meets them at t3: ASYMMETRIC_SHAPE where it
+    and an anchor, a shape that meets them at t3: the first of ANCHORS that
     does, else the minimum-time shape (computed only then, or to say that t3
     is too short). A result a rounding error outside its limits is searched
     again a little inside t3, and else moves toward the anchor until its exact
@@ -106,8 +106,9 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
     if fits(best, others, motor):
         return (best if fits(best, limits, motor) else None), None
     make = lambda shape: shape.profile(theta0, theta3, t3)  # noqa: E731
-    anchor, fastest = ASYMMETRIC_SHAPE, None
-    if not fits(make(anchor), others, motor):
+    anchor = next((shape for shape in ANCHORS if fits(make(shape), others, motor)), None)
+    fastest = None
+    if anchor is None:
         fastest = minimum_time(theta0, theta3, others, motor, extra_starts)
         if fastest.t3 > t3:
             return None, fastest
@@ -438,6 +439,9 @@ ASYMMETRIC_SHAPE = Shape(0.35, 0.45, 0.6, 0.7)
 #: others, the best shapes lie there, a local minimum apart (without it the search fell 0.5 %
 #: short in min-time and 3.1 % in fixed time, bench_family seed 8 at 1.01 x)
 NARROW_SHAPE = Shape(0.15, 0.15, 0.6, 0.6)
+#: fixed time's anchors before the minimum-time shape: where one meets the limits at t3,
+#: the minimum time is not computed
+ANCHORS = (ASYMMETRIC_SHAPE, NARROW_SHAPE)
 #: (1 - ratio) times a unit phase's peak acceleration, the time a phase under an acceleration
 #: limit loses against cruising, is least at this ratio; with a torque limit the least time
 #: has both phases near it, a local minimum apart from the one at the kink (RATIO_KINK)

@@ -19,7 +19,9 @@ from scipy import optimize
 from cover_planner.family import Shape, phase_times, shape_of, shortest_time
 from cover_planner.limits import Limits
 from cover_planner.motor import MotorParameters
-from cover_planner.optimal import best_within_limits, limited_optimum, minimum_time
+from cover_planner import optimal
+from cover_planner.optimal import ASYMMETRIC_SHAPE, NARROW_SHAPE, best_within_limits, fits, \
+    limited_optimum, minimum_time
 from cover_planner.profile import Profile
 
 MOTOR = MotorParameters()
@@ -141,6 +143,34 @@ def test_fixed_time_with_limits_is_never_worse_than_a_wider_search(move, limits,
     least = least_worst(move, t3, dataclasses.replace(limits,
                                                       acceleration=acceleration / (1 + 1e-4)))
     assert least > 1.0, (acceleration, least)
+
+
+#: bench_family cases where NARROW_SHAPE meets the limits other than acceleration at t3 and
+#: ASYMMETRIC_SHAPE does not: with it as the anchor, fixed time does not compute the minimum
+#: time first (seed 5 at 1.001 x, seeds 4 and 5 at 1.05 x)
+NARROW_ANCHORED = [
+    (3.1342687896528805, Limits(velocity=5.118568078482703, acceleration=52.607946087825944,
+                                voltage=7.098349953536711, torque=0.880847813001179), 0.751422),
+    (0.9086384881096943, Limits(velocity=12.529889047074766, voltage=21.830712372091195),
+     0.085735),
+    (5.378822396366152, Limits(acceleration=426.26715953892835, jerk=78387.05615990638,
+                               voltage=9.774540605567744), 0.427902)]
+
+
+@pytest.mark.parametrize('move, limits, t3', NARROW_ANCHORED)
+def test_fixed_time_anchored_on_the_narrow_start_loses_nothing(move, limits, t3, monkeypatch):
+    """Against the same search with the minimum-time shape as its anchor and start (within
+    1e-6, where bench_family's 102 such cases differ by 7.4e-9 at most)."""
+    others = limits.without('acceleration')
+    assert fits(NARROW_SHAPE.profile(0.0, move, t3), others, MOTOR)
+    assert not fits(ASYMMETRIC_SHAPE.profile(0.0, move, t3), others, MOTOR)
+    anchored = limited_optimum(0.0, move, t3, limits, MOTOR)
+    monkeypatch.setattr(optimal, 'ANCHORS', (ASYMMETRIC_SHAPE,))
+    first = limited_optimum(0.0, move, t3, limits, MOTOR)
+    assert anchored[1] is None and first[1] is not None
+    assert limits.worst(anchored[0].peaks(MOTOR))[1] <= 1.0
+    assert anchored[0].peaks(MOTOR).acceleration <= \
+        first[0].peaks(MOTOR).acceleration * (1 + 1e-6)
 
 
 #: random cases close to the shortest time where the search's result sat a rounding error
