@@ -164,7 +164,7 @@ def _least_acceleration(distance: float, t3: float, limits: Limits, motor: Motor
     # the search aims a little inside t3, so that its result's exact peaks fit
     constraints = within(SEARCH_MARGIN)
     candidates = [anchor] + _searched(
-        constraints, (OPTIMAL_SHAPE, anchor, NARROW_SHAPE, *extra_starts), start_level)
+        constraints, (OPTIMAL_SHAPE, anchor, *extra_starts), start_level)
     # as in minimum_time, SLSQP can stop early; run again from the best, with a fresh
     # Hessian (8e-4 short once, bench_family seed 8 at 1.01 x the shortest time)
     best = min(candidates, key=level)
@@ -327,15 +327,14 @@ def _box_of(shape: Shape) -> tuple:
 def _searched(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
               starts: tuple, level: Callable[[Shape], float]) -> list:
     """The SLSQP result from each start, moved into each ratio box (RATIO_BOXES), and from
-    ACCELERATION_LIMITED_SHAPE in the box it lies in."""
+    each of OWN_BOX_STARTS in the box it lies in."""
     found = []
     for box in RATIO_BOXES:
         (accel_low, accel_high), (decel_low, decel_high) = box
         moved = [start._replace(accel_ratio=min(max(start.accel_ratio, accel_low), accel_high),
                                 decel_ratio=min(max(start.decel_ratio, decel_low), decel_high))
                  for start in starts]
-        if _box_of(ACCELERATION_LIMITED_SHAPE) == box:
-            moved.append(ACCELERATION_LIMITED_SHAPE)
+        moved += [start for start in OWN_BOX_STARTS if _box_of(start) == box]
         found += [_slsqp(constraints, start, level(start), box)
                   for start in dict.fromkeys(moved)]
     return found
@@ -418,7 +417,7 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
         rows = [[-g / scale for g in gradient] + [1.0] for gradient in gradients]
         return _with_width_sum(x, [x[4] - t / scale for t in last], rows)
 
-    starts = (OPTIMAL_SHAPE, ASYMMETRIC_SHAPE, NARROW_SHAPE, *extra_starts)
+    starts = (OPTIMAL_SHAPE, ASYMMETRIC_SHAPE, *extra_starts)
     best = min([*starts, *_searched(constraints, starts, lambda s: duration(s) / scale)],
                key=duration)
     # SLSQP can stop early where a phase's peak changes its argmax (1e-5 short in 2 random
@@ -448,3 +447,5 @@ ANCHORS = (ASYMMETRIC_SHAPE, NARROW_SHAPE)
 ACCELERATION_LIMITED_RATIO = (14.0 - math.sqrt(6.0)) / 20.0
 ACCELERATION_LIMITED_SHAPE = Shape(0.25, 0.25, ACCELERATION_LIMITED_RATIO,
                                    ACCELERATION_LIMITED_RATIO)
+#: starts the searches run from in their own ratio box only, not moved into every box
+OWN_BOX_STARTS = (ACCELERATION_LIMITED_SHAPE, NARROW_SHAPE)
