@@ -135,8 +135,8 @@ def _best_fitted(ranked: list, inside: Callable[[Shape, float], Shape], anchor: 
         if level >= least * (1.0 - RESOLVED_LOSS):
             break
         tries = itertools.chain((shape,), (inside(shape, margin) for margin in RESOLVED_MARGINS))
-        shape = next((tried for tried in tries if fits(make(tried), limits, motor)), shape)
-        profile = _fitted(shape, anchor, make, limits, motor)
+        profile = next((tried for tried in map(make, tries) if fits(tried, limits, motor)),
+                       None) or _fitted(shape, anchor, make, limits, motor)
         unit = profile.peaks(motor).acceleration * profile.t3 ** 2 / \
             abs(profile.theta3 - profile.theta0)
         if unit < least:
