@@ -8,13 +8,18 @@ trajectory and answers: what rclpy and DDS alone cost here. The other rows: the 
 loop in realtime (sim and controller at 1 kHz, as bench_loop.py), in one process and as
 three processes, with the planner's defaults (closed-form optimum, 0.2 s) and in min-time
 mode (Table I limits). "planned on request" turns plan-ahead off (in one process only: the
-planner's PlanCache then plans every request when it comes).
+planner's PlanCache then plans every request when it comes). "stopping short": the drive
+ends each move SHORT rad before its target, within the controller's goal_tolerance (as a
+drive with friction may), and the next request comes PAUSE s later: the plans made ahead
+for the rest positions do not serve it, those the planner makes once the cover is at rest
+do ("not from rest": with PlanCache.prepare_resting turned off, as before this release).
 Machines here are shared and noisy: compare rows of one run.
 Run: .venv/bin/python bench/bench_latency.py [--cycles N] [--domain ID]
 """
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import subprocess
 import sys
@@ -44,6 +49,8 @@ from cover_planner.plan_cache import PlanCache  # noqa: E402
 from trigger_floor import TriggerFloor  # noqa: E402
 
 MIN_TIME = {'min_time': True}
+SHORT = 1.5e-4  # rad: within the controller's goal_tolerance (1.7e-4), past REST_TOLERANCE
+PAUSE = 0.5  # s from one answer to the next request in the stopping-short rows
 
 
 def trips(system, cycles: int) -> np.ndarray:
@@ -72,9 +79,10 @@ def trips(system, cycles: int) -> np.ndarray:
 class Drive(Node):
     """Stands in for sim and controller: the cover at rest where the last move ended."""
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, short: float = 0.0, **kwargs) -> None:
         super().__init__('bench_drive', **kwargs)
         self.position = 0.0
+        self.short = short
         self.received = 0
         self._states = self.create_publisher(JointState, messages.JOINT_STATES_TOPIC, 10)
         self._status = self.create_publisher(DiagnosticStatus, messages.STATUS_TOPIC,
@@ -94,7 +102,8 @@ class Drive(Node):
 
     def _on_trajectory(self, message: JointTrajectory) -> None:
         self.received += 1
-        self.position = float(message.points[-1].positions[0])
+        start, end = message.points[0].positions[0], message.points[-1].positions[0]
+        self.position = float(end - math.copysign(self.short, end - start))
         self._status.publish(DiagnosticStatus(name='bench', values=[
             KeyValue(key='state', value='succeeded')]))
 
@@ -103,13 +112,15 @@ FLOOR = [sys.executable, str(Path(__file__).resolve().parent / 'trigger_floor.py
 
 
 def planner_only(domain: int, cycles: int, planner: dict, separate: bool,
-                 command: Optional[list] = None, node_class=Planner) -> np.ndarray:
+                 command: Optional[list] = None, node_class=Planner, short: float = 0.0,
+                 pause: float = 0.05) -> np.ndarray:
     """Round trips with the planner alone, in this process or as its own process (command,
-    or node_class in this process: another node to serve the requests instead)."""
+    or node_class in this process: another node to serve the requests instead); the drive
+    stops `short` rad before each target, and the next request comes `pause` s later."""
     context = Context()
     rclpy.init(context=context, domain_id=domain)
     executor = SingleThreadedExecutor(context=context)
-    drive = Drive(context=context)
+    drive = Drive(short, context=context)
     executor.add_node(drive)
     process, node = None, None
     if separate:
@@ -139,7 +150,8 @@ def planner_only(domain: int, cycles: int, planner: dict, separate: bool,
                     executor.spin_once(timeout_sec=1.0)
                 if future.result().success:
                     samples.append(elapsed)
-                for _ in range(5):
+                paused = time.monotonic() + pause
+                while time.monotonic() < paused:
                     executor.spin_once(timeout_sec=0.01)
     finally:
         executor.shutdown()
@@ -184,6 +196,14 @@ def main() -> None:
     with mock.patch.object(PlanCache, 'prepare', lambda self, *a, **k: None):
         rows['planner only, one process, min-time, planned on request'] = planner_only(
             args.domain, 5 * args.cycles, MIN_TIME, separate=False)
+    stopping = dict(short=SHORT, pause=PAUSE)
+    rows['planner only, one process, min-time, stopping short'] = planner_only(
+        args.domain, args.cycles, MIN_TIME, separate=False, **stopping)
+    rows['planner only, two processes, min-time, stopping short'] = planner_only(
+        args.domain + 1, args.cycles, MIN_TIME, separate=True, **stopping)
+    with mock.patch.object(PlanCache, 'prepare_resting', lambda self, *a, **k: None):
+        rows['planner only, one process, min-time, stopping short, not from rest'] = \
+            planner_only(args.domain, args.cycles, MIN_TIME, separate=False, **stopping)
     rows['floor: trigger_floor.py, one process'] = planner_only(
         args.domain, 5 * args.cycles, {}, separate=False, node_class=TriggerFloor)
     rows['floor: trigger_floor.py, two processes'] = planner_only(

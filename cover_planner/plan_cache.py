@@ -8,7 +8,13 @@ comes. A plan made ahead is for one exact request (every PlanRequest field but
 the start, the sample period and the joint name): changed parameters make a
 different request, so nothing stale is served even before prepare() runs again.
 A plan made ahead also holds what is published for it (render: the node's
-message), so a request served from it builds nothing. Pure Python, no ROS.
+message), so a request served from it builds nothing.
+
+A cover that comes to rest elsewhere (a move aborted, a drive that stops within its
+goal tolerance but farther than REST_TOLERANCE from the target, a cover found half open
+at start-up) is planned for ahead too, once the node sees it settled (Settling):
+prepare_resting() keeps the moves from there beside the rest moves, in place of the last
+such place's. Pure Python, no ROS.
 """
 from __future__ import annotations
 
@@ -33,7 +39,8 @@ class Planned:
 
 
 class PlanCache:
-    """The plans between rest positions, made ahead; everything else planned on demand."""
+    """The plans between rest positions and from where the cover last came to rest, made
+    ahead; everything else planned on demand."""
 
     def __init__(self, tolerance: float = REST_TOLERANCE,
                  planner: Callable[[PlanRequest], PlanResult] = plan,
@@ -42,28 +49,53 @@ class PlanCache:
         self._planner = planner
         self._render = render
         self._ahead: dict[tuple, list[tuple[float, Planned]]] = {}
+        self._resting: dict[tuple, list[tuple[float, Planned]]] = {}
         self.hits = 0
         self.misses = 0
 
     def prepare(self, requests: Iterable[PlanRequest], sample_period: float = 0.0,
                 joint_name: str = '') -> None:
         """Forget every plan made before and plan these requests now."""
-        self._ahead = {}
-        for request in requests:
-            key = _key(request, sample_period, joint_name)
-            self._ahead.setdefault(key, []).append(
-                (request.start, self._plan(request, sample_period, joint_name)))
+        self._resting = {}
+        self._ahead = self._planned(requests, sample_period, joint_name)
+
+    def prepare_resting(self, requests: Iterable[PlanRequest], sample_period: float = 0.0,
+                        joint_name: str = '') -> None:
+        """Plan these requests, from where the cover has come to rest, now; kept beside the
+        rest moves in place of the plans an earlier call made."""
+        self._resting = self._planned(requests, sample_period, joint_name)
+
+    def has_ahead(self, request: PlanRequest, sample_period: float = 0.0,
+                  joint_name: str = '') -> bool:
+        """Whether plan() would serve this request with a plan made ahead."""
+        return self._made_ahead(request, sample_period, joint_name) is not None
 
     def plan(self, request: PlanRequest, sample_period: float = 0.0,
              joint_name: str = '') -> Planned:
         """The plan made ahead for this request if its start is a rest position, else a
         new one; sample_period and joint_name are how its points are published."""
-        for start, planned in self._ahead.get(_key(request, sample_period, joint_name), ()):
-            if abs(request.start - start) <= self.tolerance:
-                self.hits += 1
-                return planned
+        planned = self._made_ahead(request, sample_period, joint_name)
+        if planned is not None:
+            self.hits += 1
+            return planned
         self.misses += 1
         return self._plan(request, sample_period, joint_name)
+
+    def _made_ahead(self, request: PlanRequest, sample_period: float,
+                    joint_name: str) -> Optional[Planned]:
+        key = _key(request, sample_period, joint_name)
+        for start, planned in (*self._ahead.get(key, ()), *self._resting.get(key, ())):
+            if abs(request.start - start) <= self.tolerance:
+                return planned
+        return None
+
+    def _planned(self, requests: Iterable[PlanRequest], sample_period: float,
+                 joint_name: str) -> dict[tuple, list[tuple[float, Planned]]]:
+        planned: dict[tuple, list[tuple[float, Planned]]] = {}
+        for request in requests:
+            planned.setdefault(_key(request, sample_period, joint_name), []).append(
+                (request.start, self._plan(request, sample_period, joint_name)))
+        return planned
 
     def _plan(self, request: PlanRequest, sample_period: float, joint_name: str) -> Planned:
         result = self._planner(request)
@@ -72,6 +104,22 @@ class PlanCache:
         points = result.points(sample_period)
         return Planned(result, points,
                        self._render(points, joint_name) if self._render else None)
+
+
+class Settling:
+    """Whether the cover has come to rest: two looks in a row (a node's SETTLE_PERIOD apart)
+    at most `still` apart, so that a plan made from there is still within its tolerance when
+    a request comes."""
+
+    def __init__(self, still: float = 0.25 * REST_TOLERANCE) -> None:
+        self.still = still
+        self._last: Optional[float] = None
+
+    def settled(self, position: Optional[float]) -> bool:
+        """Take a look: the measured position, or None where the cover may not be at rest
+        (moving, or no fresh measurement); True once it is still."""
+        last, self._last = self._last, position
+        return position is not None and last is not None and abs(position - last) <= self.still
 
 
 def rest_moves(open_position: float, closed_position: float,

@@ -2,7 +2,10 @@
 
 The planner needs the measured state only when a request comes, so joint_states is
 not a callback at 1 kHz: its newest sample is taken from the queue on request
-(polling.Polled), and refused when it is older than state_timeout.
+(polling.Polled), and refused when it is older than state_timeout. After its settings
+change and after each motion's end, it looks at the newest sample every SETTLE_PERIOD, for
+SETTLE_LOOKS looks at most, until the cover is at rest; where that is not a rest position,
+it plans the open and close moves from there ahead (plan_cache.PlanCache.prepare_resting).
 """
 from __future__ import annotations
 
@@ -21,7 +24,7 @@ from cover_planner.limits import Limits
 from cover_planner.node_main import NodeLog, run
 from cover_planner.node_params import Param, Settings
 from cover_planner.plan import Method, PlanRequest
-from cover_planner.plan_cache import PlanCache, rest_moves
+from cover_planner.plan_cache import PlanCache, Settling, rest_moves
 from cover_planner.polling import Polled, ignore, take_all
 from cover_planner.vibration import DEFAULT_DAMPING, DEFAULT_FREQUENCY_TOLERANCE, DEFAULT_LEVER, \
     DEFAULT_MAX_RESIDUAL, Mode
@@ -32,6 +35,13 @@ STAND_IN_FREQUENCY = 30.0
 #: finer extra points add nothing for a 1 kHz controller and make huge messages
 MIN_SAMPLE_PERIOD = 1e-3
 PENDING_GRACE = 1.0  # s past a published motion's end without word from the controller
+SETTLE_PERIOD = 0.05  # s between looks at the joint state while waiting for the cover to rest
+SETTLE_LOOKS = 100  # looks (5 s) after which a cover that never came to rest is left alone
+#: the controller's states after which the cover may come to rest somewhere
+ENDED_STATES = ('idle', 'succeeded', 'aborted')
+#: ends the answer to a request served with a plan made ahead (no planning time in it)
+PLANNED_AHEAD = '; planned ahead'
+TARGET_NAMES = {'open': 'open_position', 'close': 'closed_position'}
 LIMIT_NAMES = ('velocity', 'acceleration', 'jerk', 'voltage', 'torque')
 LIMIT_UNITS = ('rad/s', 'rad/s^2', 'rad/s^3', 'V', 'N m')
 
@@ -81,6 +91,9 @@ class Planner(Node):
         self._pending_until = None  # published, not yet confirmed by the controller
         self._plans = PlanCache(render=messages.to_message)
         self._plan_ahead = None  # the one-shot timer that plans the rest moves ahead
+        self._rest_watch = None  # the timer that looks for the cover at rest
+        self._looks = 0
+        self._settling = Settling()
         self._fixed: dict[str, Any] = {}  # the PlanRequest fields the settings fix
         self.settings = Settings(self, PARAMS, self._apply)
         self._publisher = self.create_publisher(JointTrajectory, messages.TRAJECTORY_TOPIC,
@@ -115,6 +128,40 @@ class Planner(Node):
                                        lambda start, target: PlanRequest(start, target,
                                                                          **fixed)),
                             values['sample_period'], values['joint_name'])
+        self._watch_rest()
+
+    def _watch_rest(self) -> None:
+        """Look for the cover at rest from now on (SETTLE_LOOKS looks)."""
+        self._looks = 0
+        self._settling = Settling()
+        if self._rest_watch is None:
+            self._rest_watch = self.create_timer(SETTLE_PERIOD, self._look)
+
+    def _stop_watching(self) -> None:
+        if self._rest_watch is not None:
+            self.destroy_timer(self._rest_watch)
+            self._rest_watch = None
+
+    def _look(self) -> None:
+        """Once the cover is still, plan ahead from where it is what is not planned yet."""
+        self._looks += 1
+        self._take_joint_states()
+        still = self._settling.settled(None if self._refusal() else self._position)
+        if still:
+            self._plan_from_rest(self._position)
+        if still or self._looks >= SETTLE_LOOKS:
+            self._stop_watching()
+
+    def _plan_from_rest(self, position: float) -> None:
+        values = self.settings.values
+        requests = [PlanRequest(position, values[name], **self._fixed)
+                    for name in TARGET_NAMES.values()
+                    if abs(values[name] - position) > values['goal_tolerance']]
+        where = (values['sample_period'], values['joint_name'])
+        if not all(self._plans.has_ahead(request, *where) for request in requests):
+            self._plans.prepare_resting(requests, *where)
+            self._log.info(f'at rest at {position:.6g} rad: the moves from there are planned '
+                           f'ahead')
 
     @staticmethod
     def _check(values: dict[str, Any]) -> dict[str, Any]:
@@ -150,9 +197,11 @@ class Planner(Node):
         self._motion_state = values.get('state', self._motion_state)
         if self._motion_state != 'idle':
             self._pending_until = None
+        if self._motion_state in ENDED_STATES:
+            self._watch_rest()
 
     def _serve(self, request: str, response: Trigger.Response) -> Trigger.Response:
-        target_name = {'open': 'open_position', 'close': 'closed_position'}[request]
+        target_name = TARGET_NAMES[request]
         response.success, response.message = self._plan_and_publish(target_name)
         text = f'cover/{request}: {response.message}'
         if response.success:
@@ -165,30 +214,42 @@ class Planner(Node):
         values = self.settings.values
         target = values[target_name]
         self._take_joint_states()
-        if self._position is None:
-            return False, f'no joint state received yet for {values["joint_name"]!r}'
-        age = (self.get_clock().now().nanoseconds - self._stamp) * 1e-9
-        if age > values['state_timeout']:
-            return False, (f'the newest joint state is {age:.3g} s old (state_timeout '
-                           f'{values["state_timeout"]:g} s): is the drive running?')
-        pending = self._pending_until is not None and self.get_clock().now() < self._pending_until
-        if self._motion_state == 'moving' or pending or \
-                abs(self._velocity) > values['rest_velocity']:
-            return False, (f'a motion is still running (state {self._motion_state}, velocity '
-                           f'{self._velocity:.3g} rad/s); request again when it has ended')
+        refusal = self._refusal()
+        if refusal:
+            return False, refusal
         if abs(target - self._position) <= values['goal_tolerance']:
             return False, (f'already at {target_name} {target:.6g} rad (measured '
                            f'{self._position:.6g} rad)')
-        planned = self._plans.plan(PlanRequest(self._position, target, **self._fixed),
-                                   values['sample_period'], values['joint_name'])
+        request = PlanRequest(self._position, target, **self._fixed)
+        where = (values['sample_period'], values['joint_name'])
+        ahead = self._plans.has_ahead(request, *where)
+        planned = self._plans.plan(request, *where)
         result = planned.result
         if not result.ok:
             return False, result.message
         self._publisher.publish(planned.message)
+        self._stop_watching()  # the motion's end starts the watch again
         # busy until the controller reports on it, or the motion would have ended
         self._pending_until = self.get_clock().now() + Duration(
             seconds=planned.points.duration + PENDING_GRACE)
-        return True, result.message
+        return True, result.message + (PLANNED_AHEAD if ahead else '')
+
+
+    def _refusal(self) -> str:
+        """Why no motion may start from the newest joint state now ('' if one may)."""
+        values = self.settings.values
+        if self._position is None:
+            return f'no joint state received yet for {values["joint_name"]!r}'
+        age = (self.get_clock().now().nanoseconds - self._stamp) * 1e-9
+        if age > values['state_timeout']:
+            return (f'the newest joint state is {age:.3g} s old (state_timeout '
+                    f'{values["state_timeout"]:g} s): is the drive running?')
+        pending = self._pending_until is not None and self.get_clock().now() < self._pending_until
+        if self._motion_state == 'moving' or pending or \
+                abs(self._velocity) > values['rest_velocity']:
+            return (f'a motion is still running (state {self._motion_state}, velocity '
+                    f'{self._velocity:.3g} rad/s); request again when it has ended')
+        return ''
 
 
 def _limits(values: dict[str, Any]) -> Limits:

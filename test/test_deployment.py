@@ -8,11 +8,13 @@ this shared 2-core machine does not make them flake; the whole module runs in ab
 """
 
 import math
+import time
 
 import pytest
 
 from deployment import (Deployment, HOLD_DELAY, bystander_kills, consecutive_moves,
                         feedback_burst, interrupts, late_percent, sim_kills, worst)
+from cover_planner.planner_node import PLANNED_AHEAD
 
 # The three nodes idle, in total. Issue 7's target (0.25 core, goal 0.1) is NOT met here: on
 # this VM every sleep-and-wake of a thread costs about 41 us of CPU (clock_nanosleep in C) and
@@ -44,7 +46,10 @@ BURST_MIN_SAMPLES = 10     # the relay must have held (and then released) at lea
 JOIN_FAILURES_ALLOWED = 3  # moves ended before their bystander's kill, over all the kills
 BURST_TRIES = 3            # scenarios tried until one is still moving when the hold starts
 MOVES, BYSTANDER_KILLS, SIM_KILLS, CPU_SECONDS = 10, 5, 3, 3.0
-DOMAIN, SIGINT_DOMAIN, BURST_DOMAIN = 141, 142, 143
+DOMAIN, SIGINT_DOMAIN, BURST_DOMAIN, AFTER_ABORT_DOMAIN = 141, 142, 143, 149
+# after an aborted move: the cover coasts to rest (the motor's time constant is tens of ms),
+# the planner needs two still looks 50 ms apart, then plans; a user asks later than this
+AFTER_ABORT_S = 1.0
 
 
 @pytest.fixture(scope='module')
@@ -176,3 +181,29 @@ def test_feedback_held_then_burst_aborts_with_0_v_and_no_command_from_old_sample
     assert move.data['max_abs_voltage'] <= MAX_VOLTAGE_V, move.line()
     assert move.last_voltage == 0.0, move.line()
     assert move.nonzero_after_abort(IN_FLIGHT_S) == [], move.line()
+
+
+def test_after_an_abort_the_next_move_is_planned_ahead_from_where_the_cover_stopped(tmp_path):
+    """A move aborted mid-way (feedback held, as above) leaves the cover between the rest
+    positions. The planner plans the moves from there ahead once the cover has come to rest,
+    so the next request, in min-time mode, is answered with a plan made ahead (its answer
+    says so) and the move from there succeeds."""
+    attempts = []
+    with Deployment(AFTER_ABORT_DOMAIN, tmp_path, relay=True,
+                    parameters={'planner': {'min_time': 'true'}}) as deployment:
+        deployment.start()
+        while len(attempts) < BURST_TRIES:
+            aborted, _ = feedback_burst(deployment, FEEDBACK_HOLD_S)
+            attempts.append(aborted)
+            if aborted.moving_at_action:
+                break
+        time.sleep(AFTER_ABORT_S)
+        retried = deployment.move()
+        attempts.append(retried)
+        planner_log = deployment.nodes['planner'].output()
+    report('a move aborted mid-way, then the move from where the cover stopped', attempts)
+    print(f'answer: {retried.data["response"]}')
+    assert aborted.aborted, aborted.line()
+    assert 'the moves from there are planned ahead' in planner_log, planner_log[-2000:]
+    assert retried.data['response'].endswith(PLANNED_AHEAD), retried.data['response']
+    assert retried.succeeded, retried.line()

@@ -5,7 +5,7 @@ import pytest
 
 from cover_planner.limits import Limits
 from cover_planner.plan import PlanRequest, plan
-from cover_planner.plan_cache import REST_TOLERANCE, PlanCache, rest_moves
+from cover_planner.plan_cache import REST_TOLERANCE, PlanCache, Settling, rest_moves
 
 OPEN = math.radians(120.0)
 
@@ -84,3 +84,32 @@ def test_the_rendering_is_made_ahead_and_never_for_another_joint():
     assert renders == ['cover_joint', 'cover_joint'] and cache.hits == 1
     renamed = cache.plan(PlanRequest(0.0, OPEN), joint_name='lid_joint')
     assert renamed.message == ('lid_joint', OPEN) and cache.misses == 1
+
+
+def test_plans_from_a_resting_place_are_served_beside_the_rest_moves_until_replaced():
+    cache, planner = prepared(min_time=True)
+    stopped = 0.7
+    cache.prepare_resting([PlanRequest(stopped, OPEN, min_time=True),
+                           PlanRequest(stopped, 0.0, min_time=True)])
+    assert planner.calls == 4
+    assert cache.has_ahead(PlanRequest(stopped + REST_TOLERANCE / 2, OPEN, min_time=True))
+    opened = cache.plan(PlanRequest(stopped + REST_TOLERANCE / 2, OPEN, min_time=True))
+    assert planner.calls == 4 and cache.hits == 1
+    assert opened.result.profile.theta0 == stopped and opened.points.positions[-1] == OPEN
+    assert cache.has_ahead(PlanRequest(0.0, OPEN, min_time=True))  # the rest moves stay
+    assert not cache.has_ahead(PlanRequest(stopped, OPEN))  # other settings: another request
+    cache.prepare_resting([PlanRequest(0.9, OPEN, min_time=True)])
+    assert not cache.has_ahead(PlanRequest(stopped, OPEN, min_time=True))
+    assert cache.has_ahead(PlanRequest(0.9, OPEN, min_time=True))
+    cache.prepare(rest_moves(OPEN, 0.0, lambda s, t: PlanRequest(s, t, min_time=True)))
+    assert not cache.has_ahead(PlanRequest(0.9, OPEN, min_time=True))
+
+
+def test_the_cover_is_settled_after_two_still_looks_in_a_row():
+    settling = Settling()
+    assert not settling.settled(0.5)
+    assert not settling.settled(0.5 + 2 * settling.still)  # still moving
+    assert settling.settled(0.5 + 2.5 * settling.still)
+    assert not settling.settled(None)  # moving, or no fresh state: look again
+    assert not settling.settled(0.5)
+    assert settling.settled(0.5)

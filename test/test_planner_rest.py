@@ -1,0 +1,120 @@
+"""The planner plans ahead from where the cover came to rest, so that a request from there
+(after an aborted move, a drive that stops short of its target, a cover found half open)
+costs no planning time; while the cover moves, it plans nothing."""
+import math
+import os
+
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from cover_planner import messages
+from cover_planner.planner_node import PLANNED_AHEAD, SETTLE_PERIOD, Planner
+
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+DOMAIN = 104
+STOPPED = 0.7  # rad: neither rest position
+
+
+class Drive(Node):
+    """joint_states at `position` (moving at `velocity`) every 10 ms, and a latched status."""
+
+    def __init__(self, position: float, velocity: float = 0.0, **kwargs) -> None:
+        super().__init__('test_drive', **kwargs)
+        self.position, self.velocity = position, velocity
+        self._states = self.create_publisher(JointState, messages.JOINT_STATES_TOPIC, 10)
+        self._status = self.create_publisher(DiagnosticStatus, messages.STATUS_TOPIC,
+                                             messages.LATCHED)
+        self.create_timer(0.01, self._publish)
+
+    def _publish(self) -> None:
+        self.position += self.velocity * 0.01
+        state = JointState(name=['cover_joint'], position=[self.position],
+                           velocity=[self.velocity])
+        state.header.stamp = self.get_clock().now().to_msg()
+        self._states.publish(state)
+
+    def report(self, state: str) -> None:
+        self._status.publish(DiagnosticStatus(name='test', values=[
+            KeyValue(key='state', value=state)]))
+
+
+@pytest.fixture
+def system():
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=DOMAIN)
+    planner = Planner(context=context,
+                      parameter_overrides=[Parameter('min_time', value=True)])
+    calls = []
+    plan = planner._plans._planner
+    planner._plans._planner = lambda request: calls.append(request) or plan(request)
+    planner._publisher.publish = lambda message: None
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(planner)
+    nodes = [planner]
+
+    def drive(*args) -> Drive:
+        nodes.append(Drive(*args, context=context))
+        executor.add_node(nodes[-1])
+        return nodes[-1]
+
+    def spin(seconds: float) -> None:
+        for _ in range(int(seconds / 0.01)):
+            executor.spin_once(timeout_sec=0.01)
+
+    try:
+        yield planner, calls, drive, spin
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_a_cover_at_rest_elsewhere_is_planned_for_ahead_and_served_from_there(system):
+    planner, calls, drive, spin = system
+    drive(STOPPED).report('aborted')
+    spin(1.0)
+    open_position = planner.settings['open_position']
+    assert sorted((r.start, r.target) for r in calls) == [
+        (0.0, open_position), (STOPPED, 0.0), (STOPPED, open_position),
+        (open_position, 0.0)]
+    ok, text = planner._plan_and_publish('open_position')
+    assert ok and text.endswith(PLANNED_AHEAD) and len(calls) == 4
+    assert planner._plans.hits == 1 and planner._plans.misses == 0
+
+
+def test_nothing_is_planned_ahead_while_the_cover_moves_and_a_request_is_planned_then(system):
+    planner, calls, drive, spin = system
+    moving = drive(STOPPED, 0.01)  # below rest_velocity, but it moves: not settled
+    moving.report('succeeded')
+    spin(1.0)
+    assert sorted((r.start, r.target) for r in calls) == [
+        (0.0, planner.settings['open_position']), (planner.settings['open_position'], 0.0)]
+    moving.velocity = 0.0
+    planner._take_joint_states()
+    ok, text = planner._plan_and_publish('open_position')
+    assert ok and not text.endswith(PLANNED_AHEAD) and len(calls) == 3
+
+
+def test_a_cover_at_a_rest_position_needs_no_more_plans_and_the_watch_ends(system):
+    planner, calls, drive, spin = system
+    drive(0.0).report('succeeded')
+    spin(1.0)
+    assert len(calls) == 2 and planner._rest_watch is None
+    ok, text = planner._plan_and_publish('open_position')
+    assert ok and text.endswith(PLANNED_AHEAD)
+
+
+def test_the_watch_gives_up_on_a_cover_that_never_rests(system):
+    planner, calls, drive, spin = system
+    drive(STOPPED, 1.0).report('aborted')  # faster than rest_velocity
+    spin(0.5)
+    assert planner._rest_watch is not None and len(calls) == 2
+    planner._looks = math.inf  # as if SETTLE_LOOKS looks had passed
+    spin(2 * SETTLE_PERIOD)
+    assert planner._rest_watch is None and len(calls) == 2
