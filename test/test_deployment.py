@@ -46,10 +46,10 @@ BURST_MIN_SAMPLES = 10     # the relay must have held (and then released) at lea
 JOIN_FAILURES_ALLOWED = 3  # moves ended before their bystander's kill, over all the kills
 BURST_TRIES = 3            # scenarios tried until one is still moving when the hold starts
 MOVES, BYSTANDER_KILLS, SIM_KILLS, CPU_SECONDS = 10, 5, 3, 3.0
-DOMAIN, SIGINT_DOMAIN, BURST_DOMAIN, AFTER_ABORT_DOMAIN = 141, 142, 143, 149
-# after an aborted move: the cover coasts to rest (the motor's time constant is tens of ms),
-# the planner needs two still looks 50 ms apart, then plans; a user asks later than this
-AFTER_ABORT_S = 1.0
+DOMAIN, SIGINT_DOMAIN, BURST_DOMAIN, HALF_OPEN_DOMAIN = 141, 142, 143, 149
+HALF_OPEN_RAD = 1.0  # where the sim starts the cover: neither rest position
+# the planner needs two still looks 50 ms apart, then plans: a user asks later than this
+AT_REST_S = 1.0
 
 
 @pytest.fixture(scope='module')
@@ -183,27 +183,22 @@ def test_feedback_held_then_burst_aborts_with_0_v_and_no_command_from_old_sample
     assert move.nonzero_after_abort(IN_FLIGHT_S) == [], move.line()
 
 
-def test_after_an_abort_the_next_move_is_planned_ahead_from_where_the_cover_stopped(tmp_path):
-    """A move aborted mid-way (feedback held, as above) leaves the cover between the rest
-    positions. The planner plans the moves from there ahead once the cover has come to rest,
-    so the next request, in min-time mode, is answered with a plan made ahead (its answer
-    says so) and the move from there succeeds."""
-    attempts = []
-    with Deployment(AFTER_ABORT_DOMAIN, tmp_path, relay=True,
-                    parameters={'planner': {'min_time': 'true'}}) as deployment:
+def test_a_cover_found_half_open_is_planned_for_ahead_and_its_first_move_succeeds(tmp_path):
+    """The sim starts the cover at HALF_OPEN_RAD. Once the planner sees it at rest there, it
+    plans the moves from there ahead, so the first request, in min-time mode, is answered with
+    a plan made ahead (its answer says so), and the move from there succeeds; so does the
+    next, from the rest position."""
+    parameters = {'sim': {'initial_position': HALF_OPEN_RAD}, 'planner': {'min_time': 'true'}}
+    with Deployment(HALF_OPEN_DOMAIN, tmp_path, parameters=parameters) as deployment:
         deployment.start()
-        while len(attempts) < BURST_TRIES:
-            aborted, _ = feedback_burst(deployment, FEEDBACK_HOLD_S)
-            attempts.append(aborted)
-            if aborted.moving_at_action:
-                break
-        time.sleep(AFTER_ABORT_S)
-        retried = deployment.move()
-        attempts.append(retried)
+        time.sleep(AT_REST_S)
+        moves = [deployment.move(), deployment.move()]
         planner_log = deployment.nodes['planner'].output()
-    report('a move aborted mid-way, then the move from where the cover stopped', attempts)
-    print(f'answer: {retried.data["response"]}')
-    assert aborted.aborted, aborted.line()
-    assert 'the moves from there are planned ahead' in planner_log, planner_log[-2000:]
-    assert retried.data['response'].endswith(PLANNED_AHEAD), retried.data['response']
-    assert retried.succeeded, retried.line()
+    report(f'the cover found at {HALF_OPEN_RAD} rad, then a move to the other side', moves)
+    print('answers:', *(m.data['response'] for m in moves), sep='\n  ')
+    assert f'at rest at {HALF_OPEN_RAD:.6g} rad: the moves from there are planned ahead' in \
+        planner_log, planner_log[-2000:]
+    assert all(m.data['response'].endswith(PLANNED_AHEAD) for m in moves), \
+        [m.data['response'] for m in moves]
+    assert [m.data['state'] for m in moves] == ['succeeded', 'succeeded'], \
+        [m.line() for m in moves]
