@@ -18,7 +18,7 @@ such place's. Pure Python, no ROS.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any, Callable, Iterable, Optional
 
 from cover_planner.plan import PlanRequest, PlanResult, plan
@@ -31,11 +31,13 @@ REST_TOLERANCE = 1e-4
 
 @dataclass(frozen=True)
 class Planned:
-    """A plan and, if it succeeded, the points to publish and their rendering."""
+    """A plan and, if it succeeded, the points to publish and their rendering; ahead: made
+    before the request came (no planning time in its answer)."""
 
     result: PlanResult
     points: Optional[PointTrajectory]
     message: Any = None
+    ahead: bool = False
 
 
 class PlanCache:
@@ -94,7 +96,8 @@ class PlanCache:
         planned: dict[tuple, list[tuple[float, Planned]]] = {}
         for request in requests:
             planned.setdefault(_key(request, sample_period, joint_name), []).append(
-                (request.start, self._plan(request, sample_period, joint_name)))
+                (request.start, replace(self._plan(request, sample_period, joint_name),
+                                        ahead=True)))
         return planned
 
     def _plan(self, request: PlanRequest, sample_period: float, joint_name: str) -> Planned:

@@ -15,6 +15,7 @@ from typing import Any, Optional
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -25,7 +26,7 @@ from cover_planner.node_main import NodeLog, run
 from cover_planner.node_params import Param, Settings
 from cover_planner.plan import Method, PlanRequest
 from cover_planner.plan_cache import PlanCache, Settling, rest_moves
-from cover_planner.polling import Polled, ignore, take_all
+from cover_planner.polling import Polled, ignore, take_one
 from cover_planner.vibration import DEFAULT_DAMPING, DEFAULT_FREQUENCY_TOLERANCE, DEFAULT_LEVER, \
     DEFAULT_MAX_RESIDUAL, Mode
 from cover_planner.vibration_plan import VibrationSpec
@@ -146,7 +147,8 @@ class Planner(Node):
         """Once the cover is still, plan ahead from where it is what is not planned yet."""
         self._looks += 1
         self._take_joint_states()
-        still = self._settling.settled(None if self._refusal() else self._position)
+        still = self._settling.settled(
+            None if self._refusal(self.get_clock().now()) else self._position)
         if still:
             self._plan_from_rest(self._position)
         if still or self._looks >= SETTLE_LOOKS:
@@ -181,16 +183,18 @@ class Planner(Node):
                     limits=limits, min_time=values['min_time'], **_vibration(values))
 
     def _take_joint_states(self) -> None:
-        name = self.settings['joint_name']
-        for message, _ in take_all(self._states):
-            sample = messages.joint_sample(message, name)
-            if sample is None or sample.position is None or not math.isfinite(sample.position):
-                continue
-            self._position, self._stamp = sample.position, sample.stamp
-            # no velocity sent: rest is judged by the controller's status alone; a
-            # non-finite one is taken as moving
-            velocity = 0.0 if sample.velocity is None else sample.velocity
-            self._velocity = velocity if math.isfinite(velocity) else math.inf
+        """The newest joint state, if one came since the last take (the queue holds one)."""
+        taken = take_one(self._states)
+        if taken is None:
+            return
+        sample = messages.joint_sample(taken[0], self.settings['joint_name'])
+        if sample is None or sample.position is None or not math.isfinite(sample.position):
+            return
+        self._position, self._stamp = sample.position, sample.stamp
+        # no velocity sent: rest is judged by the controller's status alone; a non-finite
+        # one is taken as moving
+        velocity = 0.0 if sample.velocity is None else sample.velocity
+        self._velocity = velocity if math.isfinite(velocity) else math.inf
 
     def _on_status(self, message: DiagnosticStatus) -> None:
         values = {kv.key: kv.value for kv in message.values}
@@ -214,37 +218,35 @@ class Planner(Node):
         values = self.settings.values
         target = values[target_name]
         self._take_joint_states()
-        refusal = self._refusal()
+        now = self.get_clock().now()
+        refusal = self._refusal(now)
         if refusal:
             return False, refusal
         if abs(target - self._position) <= values['goal_tolerance']:
             return False, (f'already at {target_name} {target:.6g} rad (measured '
                            f'{self._position:.6g} rad)')
-        request = PlanRequest(self._position, target, **self._fixed)
-        where = (values['sample_period'], values['joint_name'])
-        ahead = self._plans.has_ahead(request, *where)
-        planned = self._plans.plan(request, *where)
+        planned = self._plans.plan(PlanRequest(self._position, target, **self._fixed),
+                                   values['sample_period'], values['joint_name'])
         result = planned.result
         if not result.ok:
             return False, result.message
         self._publisher.publish(planned.message)
         self._stop_watching()  # the motion's end starts the watch again
         # busy until the controller reports on it, or the motion would have ended
-        self._pending_until = self.get_clock().now() + Duration(
-            seconds=planned.points.duration + PENDING_GRACE)
-        return True, result.message + (PLANNED_AHEAD if ahead else '')
+        self._pending_until = now + Duration(seconds=planned.points.duration + PENDING_GRACE)
+        return True, result.message + (PLANNED_AHEAD if planned.ahead else '')
 
 
-    def _refusal(self) -> str:
-        """Why no motion may start from the newest joint state now ('' if one may)."""
+    def _refusal(self, now: Time) -> str:
+        """Why no motion may start from the newest joint state at `now` ('' if one may)."""
         values = self.settings.values
         if self._position is None:
             return f'no joint state received yet for {values["joint_name"]!r}'
-        age = (self.get_clock().now().nanoseconds - self._stamp) * 1e-9
+        age = (now.nanoseconds - self._stamp) * 1e-9
         if age > values['state_timeout']:
             return (f'the newest joint state is {age:.3g} s old (state_timeout '
                     f'{values["state_timeout"]:g} s): is the drive running?')
-        pending = self._pending_until is not None and self.get_clock().now() < self._pending_until
+        pending = self._pending_until is not None and now < self._pending_until
         if self._motion_state == 'moving' or pending or \
                 abs(self._velocity) > values['rest_velocity']:
             return (f'a motion is still running (state {self._motion_state}, velocity '

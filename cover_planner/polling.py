@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 import threading
 import time
-from typing import Any, Callable, Iterator
+from typing import Any, Callable, Iterator, Optional
 
 from rclpy.callback_groups import CallbackGroup
 from rclpy.context import Context
@@ -39,11 +39,18 @@ def ignore(_message) -> None:
 def take_all(subscription: Subscription) -> Iterator[tuple[Any, dict]]:
     """Every message waiting in the subscription's queue, oldest first, with its info."""
     while True:
-        with subscription.handle:
-            taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+        taken = take_one(subscription)
         if taken is None:
             return
         yield taken
+
+
+def take_one(subscription: Subscription) -> Optional[tuple[Any, dict]]:
+    """The oldest message waiting in the subscription's queue, with its info (None if none):
+    of a KEEP_LAST queue of depth 1, the newest. One take, where take_all takes once more to
+    find the queue empty (about 60 us here, on a request's path)."""
+    with subscription.handle:
+        return subscription.handle.take_message(subscription.msg_type, subscription.raw)
 
 
 class Deadlines:
