@@ -12,24 +12,17 @@ Run: .venv/bin/python bench/bench_plan_split.py [--repeat N]
 from __future__ import annotations
 
 import argparse
-import math
 import statistics
 import time
 from collections import Counter
 
+import bench_plan
 from cover_planner import family, optimal
-from cover_planner.limits import Limits
-from cover_planner.plan import PlanRequest, plan
+from cover_planner.plan import plan
 
-MOVE = math.radians(120.0)
-CASES = {
-    'fixed time, velocity cap 15 rad/s': PlanRequest(0.0, MOVE, 0.2,
-                                                     limits=Limits(velocity=15.0)),
-    'fixed time, 10 V': PlanRequest(0.0, MOVE, 0.2, limits=Limits(voltage=10.0)),
-    'min-time, Table I (24 V, 1.27 N m)': PlanRequest(0.0, MOVE, min_time=True),
-    'min-time, 9 V and 1.27 N m': PlanRequest(0.0, MOVE, min_time=True,
-                                              limits=Limits(voltage=9.0)),
-}
+#: bench_plan's limited modes
+CASES = {name: request for name, request in bench_plan.CASES.items()
+         if request.min_time or request.limits}
 
 
 class Spent:
