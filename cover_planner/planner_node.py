@@ -145,6 +145,8 @@ class Planner(Node):
 
     def _look(self) -> None:
         """Once the cover is still, plan ahead from where it is what is not planned yet."""
+        if self._plan_ahead is not None:
+            return  # new settings: their rest moves come first, and start the watch again
         self._looks += 1
         self._take_joint_states()
         still = self._settling.settled(

@@ -118,3 +118,20 @@ def test_the_watch_gives_up_on_a_cover_that_never_rests(system):
     planner._looks = math.inf  # as if SETTLE_LOOKS looks had passed
     spin(2 * SETTLE_PERIOD)
     assert planner._rest_watch is None and len(calls) == 2
+
+
+def test_new_settings_plan_their_rest_moves_first_and_nothing_from_a_rest_position(system):
+    """Between a parameter change and its rest moves being planned, the cache holds the old
+    settings' plans: the watch must not take the cover at a rest position for one elsewhere."""
+    planner, calls, drive, spin = system
+    drive(0.0).report('succeeded')
+    spin(1.0)
+    assert len(calls) == 2 and planner._rest_watch is None
+    assert planner.set_parameters([Parameter('duration', value=0.3)])[0].successful
+    planner._watch_rest()
+    for _ in range(3):
+        planner._look()  # still, fresh, at rest: before the fix it planned from 0 rad here
+    assert len(calls) == 2
+    spin(1.0)
+    assert [(r.start, r.duration) for r in calls[2:]] == [
+        (0.0, 0.3), (planner.settings['open_position'], 0.3)]
