@@ -34,6 +34,13 @@ LATE_PERCENT = 5.0         # late control periods over those moves (target 2)
 # 0-2 %): its run is reported and the moves are tried again, at most MOVE_TRIES times. A
 # loop that is late on its own is late in every try and fails the bounds below.
 STALLED_MOVE_FRACTION = 0.10
+# So was a move aborted on stale feedback while the monitor, a process of its own, saw
+# joint_states stop for longer than the controller's feedback_timeout too: the sim's samples
+# stopped for everyone (in one CI run: a 93 ms gap, 3 of 52 periods late, the planner idle;
+# doc/deployment.md has such stalls with no ROS at all). Tried again too: a sim that stalls
+# on its own stalls in every try.
+STALE_FEEDBACK = 'feedback older than feedback_timeout'
+FEEDBACK_TIMEOUT_MS = 30.0  # the controller's default
 MOVE_TRIES = 2
 ABORT_DELAY_MS = 80.0      # kill (or feedback held) -> aborted status at the monitor (target 50)
 MIN_RATE_HZ = 900.0        # while idle CPU is measured (sim and controller publish at 1 kHz)
@@ -86,11 +93,14 @@ def test_consecutive_moves_succeed_and_track_closely(system):
     for attempt in range(1, MOVE_TRIES + 1):
         moves = consecutive_moves(system, MOVES)
         report(f'{MOVES} consecutive moves, try {attempt}', moves)
-        stalled = [m for m in moves if m.late_fraction > STALLED_MOVE_FRACTION]
+        stalled = [m for m in moves if m.late_fraction > STALLED_MOVE_FRACTION or (
+            m.aborted and STALE_FEEDBACK in m.data['status_message']
+            and m.max_gap_ms > FEEDBACK_TIMEOUT_MS)]
         if not stalled:
             break
         print(f'{len(stalled)} move(s) stalled by the machine (over '
-              f'{STALLED_MOVE_FRACTION:.0%} of their periods late)')
+              f'{STALLED_MOVE_FRACTION:.0%} of their periods late, or joint_states stopped '
+              f'for the monitor too)')
     errors = sorted(m.tracking_error_deg for m in moves)
     error, late = worst(errors), late_percent(moves)
     typical = errors[len(errors) // 2]
