@@ -235,9 +235,9 @@ class Planner(Node):
         self._publisher.publish(planned.message)
         self._stop_watching()  # the motion's end starts the watch again
         # busy until the controller reports on it, or the motion would have ended
-        self._pending_until = now + Duration(seconds=planned.points.duration + PENDING_GRACE)
+        self._pending_until = self.get_clock().now() + Duration(
+            seconds=planned.points.duration + PENDING_GRACE)
         return True, result.message + (PLANNED_AHEAD if planned.ahead else '')
-
 
     def _refusal(self, now: Time) -> str:
         """Why no motion may start from the newest joint state at `now` ('' if one may)."""
