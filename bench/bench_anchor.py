@@ -20,7 +20,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_family import MOTOR, WIDER, random_case  # noqa: E402
+from bench_family import MOTOR, random_case  # noqa: E402
 from cover_planner import optimal  # noqa: E402
 
 
@@ -44,7 +44,7 @@ def gap(move: float, limits, t3: float) -> float:
     try:
         first = min(acceleration(optimal.best_within_limits(0.0, move, t3, limits, MOTOR)),
                     acceleration(optimal.limited_optimum(0.0, move, t3, limits, MOTOR,
-                                                         WIDER)[0]))
+                                                         optimal.WIDER_STARTS)[0]))
     finally:
         optimal.ANCHORS = anchors
     return mine / first - 1.0 if mine < math.inf else math.inf

@@ -19,15 +19,12 @@ import time
 
 import numpy as np
 
-from cover_planner.family import Shape
 from cover_planner.limits import Limits
 from cover_planner.motor import MotorParameters
-from cover_planner.optimal import best_within_limits, limited_optimum, minimum_time
+from cover_planner.optimal import WIDER_STARTS, best_within_limits, limited_optimum, \
+    minimum_time
 
 MOTOR = MotorParameters()
-WIDER = tuple(Shape(accel_width, decel_width, accel_ratio, decel_ratio)
-              for accel_width in (0.15, 0.3, 0.5) for decel_width in (0.15, 0.3, 0.5)
-              for accel_ratio in (0.45, 0.6, 0.85) for decel_ratio in (0.45, 0.6, 0.85))
 RANGES = {'velocity': (3.0, 40.0), 'acceleration': (50.0, 1000.0), 'jerk': (1e3, 1e5),
           'voltage': (3.0, 24.0), 'torque': (0.3, 2.0)}
 KINDS = (('voltage', 'torque'), ('velocity', 'torque'), ('velocity', 'voltage'),
@@ -64,13 +61,13 @@ def main() -> None:
         started = time.perf_counter()
         fastest = minimum_time(0.0, move, limits, MOTOR)
         seconds['min-time'].append(time.perf_counter() - started)
-        wider = minimum_time(0.0, move, limits, MOTOR, WIDER)
+        wider = minimum_time(0.0, move, limits, MOTOR, WIDER_STARTS)
         short['min-time'].append((shortfall(fastest.t3, wider.t3), move, limits))
         t3 = round(fastest.t3 * args.slack, 6)
         started = time.perf_counter()
         mine = best_within_limits(0.0, move, t3, limits, MOTOR)
         seconds['fixed time'].append(time.perf_counter() - started)
-        wider = limited_optimum(0.0, move, t3, limits, MOTOR, WIDER)[0]
+        wider = limited_optimum(0.0, move, t3, limits, MOTOR, WIDER_STARTS)[0]
         # no plan where the shortest time says there is one: an infinite shortfall
         mine, wider = (math.inf if p is None else p.peaks(MOTOR).acceleration
                        for p in (mine, wider))

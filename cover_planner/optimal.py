@@ -155,10 +155,16 @@ def _least_acceleration(distance: float, t3: float, limits: Limits, motor: Motor
     times = PhaseTimes(distance, limits, motor)
     within = lambda margin: _acceleration_constraints(times, t3 * (1.0 - margin), motor)  # noqa
 
+    levels: dict = {}
+
     def level(shape: Shape) -> float:
-        # within the solver's tolerance: limited_optimum's _best_fitted settles the last digits
-        inside = max(times(shape)) <= t3 * (1.0 + 1e-9)
-        return max(_unit_accelerations(shape)) if inside else math.inf
+        # asked twice of most candidates (the best, then the ranking): computed once
+        if shape not in levels:
+            # within the solver's tolerance: limited_optimum's _best_fitted settles the
+            # last digits
+            inside = max(times(shape)) <= t3 * (1.0 + 1e-9)
+            levels[shape] = max(_unit_accelerations(shape)) if inside else math.inf
+        return levels[shape]
 
     start_level = lambda start: max(_unit_accelerations(start)) / OPTIMAL_PEAK_FACTOR  # noqa: E731
     # the search aims a little inside t3, so that its result's exact peaks fit
@@ -449,3 +455,8 @@ ACCELERATION_LIMITED_SHAPE = Shape(0.25, 0.25, ACCELERATION_LIMITED_RATIO,
                                    ACCELERATION_LIMITED_RATIO)
 #: starts the searches run from in their own ratio box only, not moved into every box
 OWN_BOX_STARTS = (ACCELERATION_LIMITED_SHAPE, NARROW_SHAPE)
+#: a wider search's extra starts, to check the package's against (bench_family, test_family):
+#: 81 shapes, every combination of widths 0.15, 0.3, 0.5 and ratios 0.45, 0.6, 0.85
+WIDER_STARTS = tuple(Shape(*widths, *ratios)
+                     for widths in itertools.product((0.15, 0.3, 0.5), repeat=2)
+                     for ratios in itertools.product((0.45, 0.6, 0.85), repeat=2))

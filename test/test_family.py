@@ -9,7 +9,6 @@ same differential evolution and the package's own search from 81 more starts do.
 The product must never be worse than any of them by more than 1e-4.
 """
 import dataclasses
-import itertools
 import math
 
 import numpy as np
@@ -20,8 +19,8 @@ from cover_planner.family import Shape, phase_times, shape_of, shortest_time
 from cover_planner.limits import Limits
 from cover_planner.motor import MotorParameters
 from cover_planner import optimal
-from cover_planner.optimal import ASYMMETRIC_SHAPE, NARROW_SHAPE, best_within_limits, fits, \
-    limited_optimum, minimum_time
+from cover_planner.optimal import ASYMMETRIC_SHAPE, NARROW_SHAPE, WIDER_STARTS, \
+    best_within_limits, fits, limited_optimum, minimum_time
 from cover_planner.profile import Profile
 
 MOTOR = MotorParameters()
@@ -105,11 +104,6 @@ def test_min_time_is_never_worse_than_a_free_search(move, limits):
     assert least > 1.0, (found.t3, least)
 
 
-#: bench_family's wider search: 81 more starts, every combination of these widths and ratios
-WIDER = tuple(Shape(*widths, *ratios) for widths in itertools.product((0.15, 0.3, 0.5), repeat=2)
-              for ratios in itertools.product((0.45, 0.6, 0.85), repeat=2))
-
-
 #: bench_family at 1.001 x the shortest time, where the search's best results sat a rounding
 #: error outside the voltage limit, and their fits toward the minimum-time shape returned no
 #: plan (seeds 4 and 8) or cost 11 % more acceleration (seed 7)
@@ -138,7 +132,7 @@ def test_fixed_time_with_limits_is_never_worse_than_a_wider_search(move, limits,
     found = best_within_limits(0.0, move, t3, limits, MOTOR)
     assert found is not None and limits.worst(found.peaks(MOTOR))[1] <= 1.0
     acceleration = found.peaks(MOTOR).acceleration
-    wider = limited_optimum(0.0, move, t3, limits, MOTOR, WIDER)[0]
+    wider = limited_optimum(0.0, move, t3, limits, MOTOR, WIDER_STARTS)[0]
     assert acceleration <= wider.peaks(MOTOR).acceleration * (1 + 1e-4)
     least = least_worst(move, t3, dataclasses.replace(limits,
                                                       acceleration=acceleration / (1 + 1e-4)))
