@@ -13,12 +13,19 @@ ends each move SHORT rad before its target, within the controller's goal_toleran
 drive with friction may), and the next request comes PAUSE s later: the plans made ahead
 for the rest positions do not serve it, those the planner makes once the cover is at rest
 do ("not from rest": with PlanCache.prepare_resting turned off, as before this release).
-Machines here are shared and noisy: compare rows of one run.
-Run: .venv/bin/python bench/bench_latency.py [--cycles N] [--domain ID]
+The planner-only and floor rows take turns: each runs in --rounds parts, the rows in turn
+within each round, so that a busy spell of the machine falls on all of them alike (run one
+after the other, a row could meet a quiet spell and the next a busy one: the planner's p99
+was 0.6-1.0 ms above the floor's that way, the floor being the last row). Each part's first
+request starts from a rest position. Machines here are shared and noisy: compare rows of
+one run.
+Run: .venv/bin/python bench/bench_latency.py [--planner-only] [--cycles N] [--rounds N]
+     [--domain ID]
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import subprocess
@@ -181,33 +188,55 @@ def processes(domain: int, cycles: int, planner_args: tuple) -> np.ndarray:
         system.close()
 
 
+def planner_rows(domain: int, cycles: int) -> dict:
+    """The planner-only rows and the floor's: name -> (planner_only's keywords, the patch the
+    row runs under or None, its open+close pairs: 5 x cycles, or cycles where each request
+    waits PAUSE s)."""
+    def without(name: str):
+        return lambda: mock.patch.object(PlanCache, name, lambda self, *a, **k: None)
+    one, two = dict(domain=domain, separate=False), dict(domain=domain + 1, separate=True)
+    short = dict(planner=MIN_TIME, short=SHORT, pause=PAUSE)
+    many = 5 * cycles
+    rows = {}
+    for label, planner in (('optimal', {}), ('min-time', MIN_TIME)):
+        rows[f'planner only, one process, {label}'] = (dict(one, planner=planner), None, many)
+        rows[f'planner only, two processes, {label}'] = (dict(two, planner=planner), None, many)
+    rows['planner only, one process, min-time, planned on request'] = (
+        dict(one, planner=MIN_TIME), without('prepare'), many)
+    rows['planner only, one process, min-time, stopping short'] = (dict(one, **short), None,
+                                                                   cycles)
+    rows['planner only, two processes, min-time, stopping short'] = (dict(two, **short), None,
+                                                                     cycles)
+    rows['planner only, one process, min-time, stopping short, not from rest'] = (
+        dict(one, **short), without('prepare_resting'), cycles)
+    rows['floor: trigger_floor.py, one process'] = (
+        dict(one, planner={}, node_class=TriggerFloor), None, many)
+    rows['floor: trigger_floor.py, two processes'] = (dict(two, planner={}, command=FLOOR),
+                                                      None, many)
+    return rows
+
+
+def taking_turns(rows: dict, rounds: int) -> dict:
+    """Each row's pairs in `rounds` parts, the rows in turn within each round, so that a
+    busy spell of the machine falls on every row alike."""
+    samples = {name: [] for name in rows}
+    for _ in range(rounds):
+        for name, (keywords, patch, pairs) in rows.items():
+            with patch() if patch else contextlib.nullcontext():
+                samples[name].append(planner_only(cycles=max(pairs // rounds, 1), **keywords))
+    return {name: np.concatenate(parts) for name, parts in samples.items()}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument('--cycles', type=int, default=30, help='open+close pairs per row')
+    parser.add_argument('--cycles', type=int, default=30, help='open+close pairs per row '
+                        '(times 5 but in the stopping-short rows)')
+    parser.add_argument('--rounds', type=int, default=3, help='parts each row is run in, '
+                        'taking turns with the other rows')
     parser.add_argument('--domain', type=int, default=120, help='first of two ROS domain ids')
     parser.add_argument('--planner-only', action='store_true', help='skip the closed-loop rows')
     args = parser.parse_args()
-    rows = {}
-    for label, planner in (('optimal', {}), ('min-time', MIN_TIME)):
-        rows[f'planner only, one process, {label}'] = planner_only(
-            args.domain, 5 * args.cycles, planner, separate=False)
-        rows[f'planner only, two processes, {label}'] = planner_only(
-            args.domain + 1, 5 * args.cycles, planner, separate=True)
-    with mock.patch.object(PlanCache, 'prepare', lambda self, *a, **k: None):
-        rows['planner only, one process, min-time, planned on request'] = planner_only(
-            args.domain, 5 * args.cycles, MIN_TIME, separate=False)
-    stopping = dict(short=SHORT, pause=PAUSE)
-    rows['planner only, one process, min-time, stopping short'] = planner_only(
-        args.domain, args.cycles, MIN_TIME, separate=False, **stopping)
-    rows['planner only, two processes, min-time, stopping short'] = planner_only(
-        args.domain + 1, args.cycles, MIN_TIME, separate=True, **stopping)
-    with mock.patch.object(PlanCache, 'prepare_resting', lambda self, *a, **k: None):
-        rows['planner only, one process, min-time, stopping short, not from rest'] = \
-            planner_only(args.domain, args.cycles, MIN_TIME, separate=False, **stopping)
-    rows['floor: trigger_floor.py, one process'] = planner_only(
-        args.domain, 5 * args.cycles, {}, separate=False, node_class=TriggerFloor)
-    rows['floor: trigger_floor.py, two processes'] = planner_only(
-        args.domain + 1, 5 * args.cycles, {}, separate=True, command=FLOOR)
+    rows = taking_turns(planner_rows(args.domain, args.cycles), args.rounds)
     if not args.planner_only:
         rows.update(closed_loop(args))
     print(f'{"setup (realtime)":<56} {"median":>8} {"p99":>8} {"max":>8}  n'
