@@ -14,6 +14,7 @@ import pytest
 
 from deployment import (Deployment, HOLD_DELAY, bystander_kills, consecutive_moves,
                         feedback_burst, interrupts, late_percent, sim_kills, worst)
+from cover_planner.control import ControlSettings
 from cover_planner.planner_node import PLANNED_AHEAD
 
 # The three nodes idle, in total. Issue 7's target (0.25 core, goal 0.1) is NOT met here: on
@@ -40,7 +41,7 @@ STALLED_MOVE_FRACTION = 0.10
 # doc/deployment.md has such stalls with no ROS at all). Tried again too: a sim that stalls
 # on its own stalls in every try.
 STALE_FEEDBACK = 'feedback older than feedback_timeout'
-FEEDBACK_TIMEOUT_MS = 30.0  # the controller's default
+FEEDBACK_TIMEOUT_MS = ControlSettings().feedback_timeout * 1e3  # the controller's default
 MOVE_TRIES = 2
 ABORT_DELAY_MS = 80.0      # kill (or feedback held) -> aborted status at the monitor (target 50)
 MIN_RATE_HZ = 900.0        # while idle CPU is measured (sim and controller publish at 1 kHz)
