@@ -42,7 +42,7 @@ from cover_planner.family import RATIO_RANGE, PhaseTimes, Shape, phase_times, sh
 from cover_planner.limits import Limits
 from cover_planner.profile import TIME_RESOLUTION, Profile, on_time_grid
 from cover_planner.motor import MotorParameters
-from cover_planner import physical
+from cover_planner import physical, slsqp
 
 #: a11 over the acceleration phase's mean velocity at the optimum (derivation above)
 OPTIMAL_VELOCITY_RATIO = 11.0 / 6.0
@@ -327,25 +327,19 @@ def _slsqp(constraints: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
 
     levels: list = []
 
-    def stop_when_stalled(intermediate_result: optimize.OptimizeResult) -> None:
+    def stalled(x: np.ndarray, level: float) -> bool:
         # at a kink of the phase times SLSQP can creep on for 40 iterations and more by
         # less than rounding: stop it once feasible and STALLED iterations gained nothing
-        # (scipy passes the iterate as an OptimizeResult to a parameter of this name)
-        levels.append(float(intermediate_result.fun))
-        if len(levels) > STALLED and \
-                levels[-STALLED - 1] - levels[-1] <= 1e-13 * abs(levels[-1]) and \
-                float(evaluate(intermediate_result.x)[0].min()) >= -1e-13:
-            raise StopIteration
+        levels.append(float(level))
+        return len(levels) > STALLED and \
+            levels[-STALLED - 1] - levels[-1] <= 1e-13 * abs(levels[-1]) and \
+            float(evaluate(x)[0].min()) >= -1e-13
 
-    result = optimize.minimize(lambda x: x[4], np.array([*start, level]),
-                               jac=lambda x: _LEVEL_GRADIENT, method='SLSQP', bounds=bounds,
-                               constraints=[{'type': 'ineq', 'fun': lambda x: evaluate(x)[0],
-                                             'jac': lambda x: evaluate(x)[1]}],
-                               options={'ftol': 1e-10, 'maxiter': 60},
-                               callback=stop_when_stalled)
-    if not np.all(np.isfinite(result.x)):
+    found = slsqp.minimize(lambda x: x[4], lambda x: _LEVEL_GRADIENT, evaluate,
+                           np.array([*start, level]), bounds, 1e-10, 60, stop=stalled)
+    if not np.all(np.isfinite(found)):
         return start
-    x = np.clip(result.x[:4], [b[0] for b in bounds[:4]], [b[1] for b in bounds[:4]])
+    x = np.clip(found[:4], [b[0] for b in bounds[:4]], [b[1] for b in bounds[:4]])
     return Shape(*(float(v) for v in x))
 
 

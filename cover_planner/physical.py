@@ -32,12 +32,12 @@ import math
 from typing import NamedTuple, Optional
 
 import numpy as np
-from scipy import optimize
 
 from cover_planner.family import Shape
 from cover_planner.limits import Limits
 from cover_planner.motor import MotorParameters
 from cover_planner.phase_limits import branch_gradients, limit_terms
+from cover_planner import slsqp
 
 #: a ratio's least value (family.RATIO_RANGE): w <= (1 - LEAST_RATIO) h
 LEAST_RATIO = 0.4
@@ -135,11 +135,8 @@ def _slsqp(objective, gradient, constraints, start: np.ndarray, bounds: list) ->
             memo[key] = (np.array(values), np.array(rows))
         return memo[key]
 
-    result = optimize.minimize(objective, start, jac=gradient, method='SLSQP', bounds=bounds,
-                               constraints=[{'type': 'ineq', 'fun': lambda y: evaluate(y)[0],
-                                             'jac': lambda y: evaluate(y)[1]}],
-                               options={'ftol': TOLERANCE, 'maxiter': MAX_ITERATIONS})
-    return result.x
+    return slsqp.minimize(objective, gradient, evaluate, start, bounds, TOLERANCE,
+                          MAX_ITERATIONS)
 
 
 def scaled_point(shape: Shape, distance: float, t3: float) -> np.ndarray:
