@@ -429,13 +429,14 @@ def shortest_duration(make: Callable[[float], Profile], estimate: float, limits:
 def minimum_time(theta0: float, theta3: float, limits: Limits,
                  motor: MotorParameters) -> Profile:
     """Shortest profile of the four-parameter family within every limit ("open as fast as
-    possible"): physical.fastest from MIN_TIME_STARTS (every limit an explicit peak of one
-    phase, SLSQP in the phases' physical variables), then the exact shortest time of its
-    shape on the nanosecond grid (shortest_duration)."""
+    possible"): physical.fastest from MIN_TIME_STARTS, and JERK_LIMITED_SHAPE where a jerk
+    limit is set (every limit an explicit peak of one phase, SLSQP in the phases' physical
+    variables), then the exact shortest time of its shape on the nanosecond grid
+    (shortest_duration)."""
     if not limits:
         raise ValueError('minimum time needs at least one limit')
-    shape, estimate = physical.fastest(physical.problem(theta3 - theta0, limits, motor),
-                                       MIN_TIME_STARTS)
+    starts = MIN_TIME_STARTS + (JERK_LIMITED_SHAPE,) * (limits.jerk is not None)
+    shape, estimate = physical.fastest(physical.problem(theta3 - theta0, limits, motor), starts)
     make = lambda t3: shape.profile(theta0, theta3, t3)  # noqa: E731
     return make(shortest_duration(make, estimate, limits, motor))
 
@@ -508,6 +509,11 @@ OWN_BOX_STARTS = (ACCELERATION_LIMITED_SHAPE, NARROW_SHAPE)
 #: min-time's starts (physical.fastest): the closed-form optimum, a shorter deceleration,
 #: short phases with a long cruise, both phases near the acceleration-limited ratio
 MIN_TIME_STARTS = (OPTIMAL_SHAPE, ASYMMETRIC_SHAPE, NARROW_SHAPE, ACCELERATION_LIMITED_SHAPE)
+#: where a jerk limit is set, a phase it binds is best at the ratio 1/2 where the jerk's two
+#: ends tie, a local minimum apart from the voltage-bound ratios above 3/5: min-time starts
+#: there too (without it, 253 deg under velocity, jerk and voltage limits came out 0.47 %
+#: slower than the wider search, bench_family seed 5)
+JERK_LIMITED_SHAPE = Shape(0.15, 0.15, 0.5, 0.5)
 #: a wider search's extra starts, to check the package's against (bench_family, test_family):
 #: 81 shapes, every combination of widths 0.15, 0.3, 0.5 and ratios 0.45, 0.6, 0.85
 WIDER_STARTS = tuple(Shape(*widths, *ratios)

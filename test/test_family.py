@@ -85,6 +85,12 @@ NARROW = [(5.477074652252595, Limits(velocity=11.930029368133244, acceleration=2
           (1.1361569262105757, Limits(acceleration=813.5184525632994, jerk=94519.25856396825,
                                       voltage=13.7140274299757))]
 
+#: bench_family seed 5, where min-time without a start at the jerk's ratio 1/2
+#: (optimal.JERK_LIMITED_SHAPE) ended 0.47 % slower than the wider search: every start
+#: settled with the deceleration phase voltage-bound, above 3/5, where jerk binds best
+JERK = [(4.41519006657793, Limits(velocity=21.761521140165478, jerk=51132.11514073552,
+                                    voltage=7.960076696313134))]
+
 
 def least_worst(move, t3, limits):
     """The least worst peak / limit ratio a global search (differential evolution, which the
@@ -98,7 +104,7 @@ def least_worst(move, t3, limits):
         popsize=20, polish=False).fun
 
 
-@pytest.mark.parametrize('move, limits', CASES + KINKED + NARROW)
+@pytest.mark.parametrize('move, limits', CASES + KINKED + NARROW + JERK)
 def test_min_time_is_never_worse_than_a_free_search(move, limits):
     """No member of the family meets the limits in 1e-4 less time."""
     found = minimum_time(0.0, move, limits, MOTOR)
