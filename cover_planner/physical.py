@@ -64,6 +64,8 @@ def _limit_rows(problem: Problem, y, scale: float, names) -> tuple[list, list]:
     """(4) for the limits called names, as values c >= 0 and gradients in y = (u, h / scale,
     w / scale per phase): per limit and phase the branches of _slots."""
     values, gradients = [], []
+    # Python floats: the same IEEE arithmetic as numpy's scalars, at a fraction of the cost
+    y = [float(v) for v in y]
     u = y[0]
     for index in (0, 1):
         h, w = y[1 + 2 * index] * scale, y[2 + 2 * index] * scale
@@ -149,7 +151,7 @@ def scaled_point(shape: Shape, distance: float, t3: float) -> np.ndarray:
 
 def shape_at(y, scale: float, problem: Problem) -> tuple[Shape, float]:
     """The shape of y and its duration (1)."""
-    t3 = duration(problem, y, scale)
+    t3 = float(duration(problem, y, scale))
     h_a, w_a, h_d, w_d = (float(v) * scale for v in y[1:5])
     return Shape(h_a / t3, h_d / t3, 1.0 - w_a / h_a, 1.0 - w_d / h_d), t3
 
