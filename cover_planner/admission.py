@@ -20,6 +20,9 @@ from cover_planner.plan_cache import Settling
 PENDING_GRACE = 1.0  # s past a published motion's end without word from the controller
 SETTLE_PERIOD = 0.05  # s between looks at the joint state while waiting for the cover to rest
 SETTLE_LOOKS = 100  # looks (5 s) after which a cover that never came to rest is left alone
+#: new settings' plans wait while a motion runs, looking every SETTLE_PERIOD, this many looks
+#: at most (5 s: a controller that died mid-motion says nothing more)
+DEFERRED_LOOKS = 100
 
 
 @dataclass(frozen=True)
@@ -73,6 +76,12 @@ class Admission:
         self.watching = False
 
     # rules ------------------------------------------------------------------------------
+    def in_motion(self, now: int) -> bool:
+        """Whether a motion runs: the controller says so, or a trajectory went out and it
+        has not reported on it yet (while the control loop runs at its full rate)."""
+        return self.motion_state == MotionState.MOVING or \
+            (self._pending_until is not None and now < self._pending_until)
+
     def refusal(self, now: int) -> tuple[Reason, str]:
         """Why no motion may start from the newest joint state at now (Reason.NONE if one
         may) and a line for people."""
@@ -84,9 +93,7 @@ class Admission:
             return Reason.STALE_FEEDBACK, (f'the newest joint state is {age:.3g} s old '
                                            f'(state_timeout {settings.state_timeout:g} s): '
                                            f'is the drive running?')
-        pending = self._pending_until is not None and now < self._pending_until
-        if self.motion_state == MotionState.MOVING or pending or \
-                abs(self.velocity) > settings.rest_velocity:
+        if self.in_motion(now) or abs(self.velocity) > settings.rest_velocity:
             return Reason.BUSY, (f'a motion is still running (state {self.motion_state}, '
                                  f'velocity {self.velocity:.3g} rad/s); request again when '
                                  f'it has ended')

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Callable, Optional
 
 NODES = ('sim', 'controller', 'planner')
+SYSTEM = 'cover-system'  # the three in one process (Deployment.start_system)
 BIN = Path(sys.executable).parent
 CLIENTS = Path(__file__).with_name('deployment_clients.py')
 TICKS_PER_SECOND = os.sysconf('SC_CLK_TCK')
@@ -264,10 +265,24 @@ class Deployment:
         self._others.append(process)
         return process
 
-    def start(self, timeout: float = 90.0, joint_states_timeout: float = 10.0) -> dict:
-        """Start everything at once and wait until the monitor sees the planner's services,
-        the controller's status and voltage, then joint_states; raises on timeout."""
-        for name in NODES:
+    def start_system(self) -> Process:
+        """`cover-system`, the three nodes in one process, in place of start_node's three;
+        the parameters go in a parameter file, each under its node's name."""
+        path = self.log_dir / f'system-parameters-{time.monotonic_ns()}.yaml'
+        path.write_text(json.dumps({name: {'ros__parameters': values}
+                                    for name, values in self.parameters.items()}))
+        args = [str(BIN / 'cover-system'), '--ros-args', '--params-file', str(path)]
+        self.nodes = {SYSTEM: Process(SYSTEM, args, self.env, self.log_dir)}
+        return self.nodes[SYSTEM]
+
+    def start(self, timeout: float = 90.0, joint_states_timeout: float = 10.0,
+              system: bool = False) -> dict:
+        """Start everything at once (the nodes in one process if system) and wait until the
+        monitor sees the planner's services, the controller's status and voltage, then
+        joint_states; raises on timeout."""
+        if system:
+            self.start_system()
+        for name in () if system else NODES:
             self.start_node(name)
         if self.relayed:
             self.relay = self.start_client('relay')

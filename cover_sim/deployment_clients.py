@@ -5,6 +5,9 @@ monitor    what a user's monitoring tool does: subscribes joint_states (default 
            cover/open and cover/close; one JSON object per line on stdout per command.
 bystander  subscribes joint_states (reliable) and cover/voltage_command, does nothing else;
            the harness SIGKILLs it mid-motion.
+tuner      sets a node's parameter when told `{"cmd": "set", "node": N, "name": P, "value": V}`
+           (rcl_interfaces' SetParameters, as rqt or `ros2 param set` do) and says when
+           the answer came.
 relay      forwards raw_joint_states to joint_states; told `{"cmd": "hold", "seconds": S}`
            it holds every sample for S and then publishes them all at once (a stall, then
            a burst of old samples, as DDS delivered them with shared memory: doc/deployment.md,
@@ -30,6 +33,8 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -256,6 +261,27 @@ def run_bystander() -> None:
         executor.spin_once(timeout_sec=0.05)
 
 
+def run_tuner() -> None:
+    node = Node('tuner')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    clients: dict[str, AsyncParameterClient] = {}
+    lines = commands()
+    while True:
+        spin_until(executor, lambda: not lines.empty(), 3600.0, step=0.005)
+        command = lines.get()
+        if command is None or command['cmd'] == 'quit':
+            return
+        name = command['node']
+        client = clients.setdefault(name, AsyncParameterClient(node, name))
+        sent = time.monotonic()
+        future = client.set_parameters([Parameter(command['name'], value=command['value'])])
+        done = spin_until(executor, future.done, 30.0, step=0.001)
+        results = future.result().results if done else []
+        say(event='set', t_sent=sent, t_answered=time.monotonic(),
+            ok=bool(results) and all(r.successful for r in results))
+
+
 def run_relay() -> None:
     node = Node('relay')
     publisher = node.create_publisher(JointState, JOINT_STATES,
@@ -303,7 +329,8 @@ def serve(roles: dict[str, Callable[..., None]]) -> None:
 
 
 def main() -> None:
-    serve({'monitor': run_monitor, 'bystander': run_bystander, 'relay': run_relay})
+    serve({'monitor': run_monitor, 'bystander': run_bystander, 'relay': run_relay,
+           'tuner': run_tuner})
 
 
 if __name__ == '__main__':

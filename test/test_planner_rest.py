@@ -14,6 +14,7 @@ from sensor_msgs.msg import JointState
 
 from cover_planner.ros import messages
 from cover_planner.admission import SETTLE_PERIOD
+from cover_planner.ros import planner_node
 from cover_planner.ros.planner_node import PLANNED_AHEAD, Planner
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -136,3 +137,36 @@ def test_new_settings_plan_their_rest_moves_first_and_nothing_from_a_rest_positi
     spin(1.0)
     assert [(r.start, r.duration) for r in calls[2:]] == [
         (0.0, 0.3), (planner.settings['open_position'], 0.3)]
+
+
+def test_new_settings_are_planned_for_once_the_motion_has_ended(system):
+    """In one process with the controller (cover-system), planning beside its 1 kHz thread
+    made periods late: new settings made during a motion are planned for after it."""
+    planner, calls, drive, spin = system
+    drive_node = drive(0.0)
+    drive_node.report('succeeded')
+    spin(1.0)
+    assert len(calls) == 2
+    drive_node.report('moving')
+    spin(0.2)
+    assert planner.set_parameters([Parameter('duration', value=0.3)])[0].successful
+    spin(0.5)
+    assert len(calls) == 2 and planner._plan_ahead is not None
+    drive_node.report('succeeded')
+    spin(0.5)
+    assert [(r.start, r.duration) for r in calls[2:]] == [
+        (0.0, 0.3), (planner.settings['open_position'], 0.3)]
+
+
+def test_settings_made_during_a_motion_that_never_ends_are_planned_for_at_last(
+        system, monkeypatch):
+    """A controller that died mid-motion says nothing more: the wait has an end."""
+    planner, calls, drive, spin = system
+    monkeypatch.setattr(planner_node, 'DEFERRED_LOOKS', 3)
+    drive(0.0).report('moving')
+    spin(0.3)
+    assert planner.set_parameters([Parameter('duration', value=0.3)])[0].successful
+    spin(0.05)
+    assert all(r.duration != 0.3 for r in calls)
+    spin(5 * SETTLE_PERIOD)
+    assert [r.duration for r in calls if r.duration == 0.3] == [0.3, 0.3]

@@ -19,7 +19,8 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from cover_planner.admission import SETTLE_PERIOD, Admission, AdmissionSettings
+from cover_planner.admission import DEFERRED_LOOKS, SETTLE_PERIOD, Admission, \
+    AdmissionSettings
 from cover_planner.codes import Level, Reason, code_of, coded
 from cover_planner.ros import messages
 from cover_planner.ros.diagnostics import Diagnostics, Report
@@ -128,13 +129,25 @@ class Planner(Node):
                                                      values['goal_tolerance'],
                                                      values['state_timeout'],
                                                      values['rest_velocity'])
-        if self._plan_ahead is not None:
-            self.destroy_timer(self._plan_ahead)
-        self._plan_ahead = self.create_timer(0.0, lambda: self._prepare(values, fixed))
+        self._schedule_prepare(0.0, values, fixed, DEFERRED_LOOKS)
         self._fixed, self._travel = fixed, travel
 
-    def _prepare(self, values: dict[str, Any], fixed: dict[str, Any]) -> None:
-        """Plan the rest moves ahead (a request before this is planned when it comes)."""
+    def _schedule_prepare(self, delay: float, values: dict[str, Any], fixed: dict[str, Any],
+                          looks: int) -> None:
+        if self._plan_ahead is not None:
+            self.destroy_timer(self._plan_ahead)
+        self._plan_ahead = self.create_timer(delay,
+                                             lambda: self._prepare(values, fixed, looks))
+
+    def _prepare(self, values: dict[str, Any], fixed: dict[str, Any], looks: int) -> None:
+        """Plan the rest moves ahead (a request before this is planned when it comes), once
+        no motion runs: in one process with the controller (cover-system), 20 ms of
+        planning beside its 1 kHz thread made 12-18 of a move's 185 periods late
+        (bench/bench_plan_system.py); a request during a motion is refused anyway."""
+        now = self.get_clock().now().nanoseconds
+        if looks > 0 and self._admission.in_motion(now):
+            self._schedule_prepare(SETTLE_PERIOD, values, fixed, looks - 1)
+            return
         self.destroy_timer(self._plan_ahead)
         self._plan_ahead = None
         self._plans.prepare(rest_moves(values['open_position'], values['closed_position'],
