@@ -119,7 +119,8 @@ class Profile:
     def __post_init__(self) -> None:
         values = (self.theta0, self.theta3, self.t1, self.theta1, self.t2,
                   self.cruise_velocity, self.t3)
-        if not all(math.isfinite(v) for v in values):
+        # a sum of finite values can overflow, but one of them inf or nan makes it so
+        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
             raise ValueError(f'profile parameters must be finite, got {values!r}')
         if not 0.0 < self.t1 <= self.t2 < self.t3:
             raise ValueError(
