@@ -89,7 +89,7 @@ NARROW = [(5.477074652252595, Limits(velocity=11.930029368133244, acceleration=2
 #: (optimal.JERK_LIMITED_SHAPE) ended 0.47 % slower than the wider search: every start
 #: settled with the deceleration phase voltage-bound, above 3/5, where jerk binds best
 JERK = [(4.41519006657793, Limits(velocity=21.761521140165478, jerk=51132.11514073552,
-                                    voltage=7.960076696313134))]
+                                  voltage=7.960076696313134))]
 
 
 def least_worst(move, t3, limits):
