@@ -3,6 +3,7 @@
 costs no planning time; while the cover moves, it plans nothing."""
 import math
 import os
+import time
 
 import pytest
 import rclpy
@@ -150,10 +151,10 @@ def test_new_settings_are_planned_for_once_the_motion_has_ended(system):
     drive_node.report('moving')
     spin(0.2)
     assert planner.set_parameters([Parameter('duration', value=0.3)])[0].successful
-    spin(0.5)
+    spin_for(spin, 0.5)
     assert len(calls) == 2 and planner._plan_ahead is not None
     drive_node.report('succeeded')
-    spin(0.5)
+    assert spin_until(spin, lambda: len(calls) == 4, 5.0)
     assert [(r.start, r.duration) for r in calls[2:]] == [
         (0.0, 0.3), (planner.settings['open_position'], 0.3)]
 
@@ -166,7 +167,21 @@ def test_settings_made_during_a_motion_that_never_ends_are_planned_for_at_last(
     drive(0.0).report('moving')
     spin(0.3)
     assert planner.set_parameters([Parameter('duration', value=0.3)])[0].successful
-    spin(0.05)
-    assert all(r.duration != 0.3 for r in calls)
-    spin(5 * SETTLE_PERIOD)
-    assert [r.duration for r in calls if r.duration == 0.3] == [0.3, 0.3]
+    started = time.monotonic()
+    assert spin_until(spin, lambda: sum(r.duration == 0.3 for r in calls) == 2, 5.0)
+    # three looks SETTLE_PERIOD apart came first
+    assert time.monotonic() - started >= 3 * SETTLE_PERIOD * 0.9
+
+
+def spin_for(spin, seconds: float) -> None:
+    """Spin for seconds of wall time (spin's count of 10 ms waits ends early when busy)."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        spin(0.01)
+
+
+def spin_until(spin, done, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while not done() and time.monotonic() < deadline:
+        spin(0.01)
+    return done()
