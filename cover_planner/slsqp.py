@@ -41,8 +41,9 @@ def minimize(objective: Callable[[np.ndarray], float],
              'h3': 0.0, 'h4': 0.0, 't': 0.0, 't0': 0.0, 'tol': 10.0 * tolerance, 'exact': 0,
              'inconsistent': 0, 'reset': 0, 'iter': 0, 'itermax': int(max_iterations),
              'line': 0, 'm': m, 'meq': 0, 'mode': 0, 'n': n}
-    # the routine's work space, sized as minimize sizes it for inequality constraints
-    work = np.zeros(max(n * (n + 1) // 2 + 3 * m * n + 9 * m + 8 * n * n + 35 * n + 28, 1))
+    # the routine's work space, sized as minimize sizes it for inequality constraints only
+    size = n * (n + 1) // 2 + 3 * m * n + 9 * m + 8 * n * n + 35 * n + 28
+    work = np.zeros(max(size + (2 * n * (n + 1) if m == 0 else 0), 1))
     indices = np.zeros(max(m + 2 * n + 2, 1), dtype=np.int32)
     multipliers = np.zeros(max(1, m + 2 * n + 2))
     normals = np.zeros((max(1, m), n), order='F')

@@ -74,3 +74,16 @@ def test_bounds_clip_the_start_and_hold_as_minimize_holds_them():
     mine = slsqp.minimize(*case, 1e-12, 100)
     assert mine.tobytes() == through_minimize(*case, 1e-12, 100).tobytes()
     assert mine[0] == 2.0 and abs(mine[1] + 0.5) < 1e-12
+
+
+def test_a_problem_without_constraints_ends_where_minimize_ends():
+    objective = lambda x: (x[0] - 1.0) ** 2 + 10.0 * (x[1] - x[0] ** 2) ** 2  # noqa: E731
+    gradient = lambda x: np.array([2.0 * (x[0] - 1.0) - 40.0 * x[0] * (x[1] - x[0] ** 2),  # noqa
+                                   20.0 * (x[1] - x[0] ** 2)])
+    constraints = lambda x: (np.zeros(0), np.zeros((0, 2)))  # noqa: E731
+    case = (objective, gradient, constraints, np.array([-1.0, 2.0]), [(None, None)] * 2)
+    mine = slsqp.minimize(*case, 1e-12, 200)
+    theirs = optimize.minimize(objective, case[3], jac=gradient, method='SLSQP',
+                               options={'ftol': 1e-12, 'maxiter': 200}).x
+    assert mine.tobytes() == theirs.tobytes()
+    assert np.allclose(mine, [1.0, 1.0], atol=1e-6)
