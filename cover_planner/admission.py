@@ -18,6 +18,11 @@ from cover_planner.codes import ENDED, MotionState, Reason
 from cover_planner.plan_cache import Settling
 
 PENDING_GRACE = 1.0  # s past a published motion's end without word from the controller
+#: s past the end of a motion this planner published after which a `moving` with no end
+#: reported is taken as a report lost (the latched status's last sample once never came,
+#: under a burst of 800 calls): the controller itself refuses a trajectory while it moves,
+#: and reports within its goal_time (0.5 s by default) after the end
+LOST_REPORT = 5.0
 SETTLE_PERIOD = 0.05  # s between looks at the joint state while waiting for the cover to rest
 SETTLE_LOOKS = 100  # looks (5 s) after which a cover that never came to rest is left alone
 #: new settings' plans wait while a motion runs, looking every SETTLE_PERIOD, this many looks
@@ -47,6 +52,7 @@ class Admission:
         self.watching = False  # looking for the cover at rest
         self.looks = 0
         self._pending_until: Optional[int] = None  # published, not yet confirmed (ns)
+        self._report_due: Optional[int] = None  # when its end must have been reported (ns)
         self._settling = Settling()
 
     # inputs -----------------------------------------------------------------------------
@@ -67,20 +73,24 @@ class Admission:
         if state != MotionState.IDLE:
             self._pending_until = None
         if state in ENDED:
+            self._report_due = None
             self.watch()
 
     def published(self, now: int, duration: float) -> None:
         """A trajectory went out at now: busy until the controller reports on it, or the
         motion would have ended; its end starts the watch again."""
         self._pending_until = now + round((duration + PENDING_GRACE) * 1e9)
+        self._report_due = now + round((duration + LOST_REPORT) * 1e9)
         self.watching = False
 
     # rules ------------------------------------------------------------------------------
     def in_motion(self, now: int) -> bool:
-        """Whether a motion runs: the controller says so, or a trajectory went out and it
-        has not reported on it yet (while the control loop runs at its full rate)."""
-        return self.motion_state == MotionState.MOVING or \
-            (self._pending_until is not None and now < self._pending_until)
+        """Whether a motion runs: the controller says so (for a motion this planner
+        published, until LOST_REPORT past its end), or a trajectory went out and it has not
+        reported on it yet (while the control loop runs at its full rate)."""
+        moving = self.motion_state == MotionState.MOVING and \
+            (self._report_due is None or now < self._report_due)
+        return moving or (self._pending_until is not None and now < self._pending_until)
 
     def refusal(self, now: int) -> tuple[Reason, str]:
         """Why no motion may start from the newest joint state at now (Reason.NONE if one

@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from cover_planner.admission import PENDING_GRACE, SETTLE_LOOKS, Admission
+from cover_planner.admission import LOST_REPORT, PENDING_GRACE, SETTLE_LOOKS, Admission
 from cover_planner.codes import Reason
 
 S = 1_000_000_000  # ns
@@ -51,6 +51,30 @@ def test_a_published_motion_holds_requests_until_reported_or_its_end_and_grace()
     admission.published(0, 0.2)
     admission.motion_status('succeeded')  # the controller reported: no longer pending
     assert admission.refusal(1)[0] == Reason.NONE
+
+
+def test_a_moving_status_whose_end_never_comes_holds_requests_until_a_grace_has_passed():
+    """A status sample lost under load once left the planner refusing `busy` for good."""
+    admission = at_rest()
+    admission.published(0, 0.2)
+    admission.motion_status('moving')
+    due = round((0.2 + LOST_REPORT) * S)
+    admission.joint_state(0.0, 0.0, due - 1)
+    assert admission.refusal(due - 1)[0] == Reason.BUSY
+    assert admission.refusal(due)[0] == Reason.NONE
+    # a motion someone else started is the controller's word alone, however long
+    other = at_rest()
+    other.motion_status('moving')
+    other.joint_state(0.0, 0.0, 10 * due)
+    assert other.refusal(10 * due)[0] == Reason.BUSY
+    # an end reported clears the deadline: a 'moving' after it (a motion started elsewhere)
+    # holds as long as the controller says so
+    admission.published(due, 0.2)
+    admission.motion_status('moving')
+    admission.motion_status('succeeded')
+    admission.motion_status('moving')
+    admission.joint_state(0.0, 0.0, 100 * due)
+    assert admission.refusal(100 * due)[0] == Reason.BUSY
 
 
 def test_the_watch_finds_the_rest_position_after_two_still_looks():

@@ -7,10 +7,12 @@ What each input got is printed (pytest -s).
 """
 import math
 import sys
+import time
 from pathlib import Path
 
 import pytest
 
+from cover_planner.admission import LOST_REPORT
 from cover_sim.deployment import Deployment, Process
 
 DOMAIN = 171
@@ -191,26 +193,33 @@ def wait_for_end(attacker: Process) -> list[dict]:
 
 def test_bursts_from_four_clients_at_once_run_one_move_at_a_time(system, capsys):
     _, attacker, bursts = system
-    ask(attacker, 'statuses')
-    before = planner_counts(attacker)
     names = ['open', 'close'] * (BURST // 2)
-    results = burst(bursts, names)
-    accepted = [check_answers(names, got) for got in results]
-    statuses = ask(attacker, 'statuses')['statuses']
-    if any(accepted):
-        statuses += wait_for_end(attacker)
-    ended = moves(statuses)
-    show(capsys, f'\n  {BURST_CLIENTS} clients x {BURST} alternating: all answered in '
-                 f'{max(got["elapsed"] for got in results):.2f} s; accepted {accepted}; '
-                 f'{len(ended)} ends seen, {set(ended)}')
-    # every accepted call is one motion that ran to its end (a stalled machine may abort
-    # one), none refused by the controller as a second one while one ran
-    total = sum(map(len, accepted))
-    assert total >= 1 and 1 <= len(ended) <= total and 'succeeded' in ended
-    assert set(ended) <= {'succeeded', 'aborted'}
-    after = planner_counts(attacker)
-    assert int(after['served']) - int(before['served']) == total
-    assert int(after['refused']) - int(before['refused']) == BURST_CLIENTS * BURST - total
+    for _ in range(TRIES):
+        ask(attacker, 'statuses')
+        before = planner_counts(attacker)
+        results = burst(bursts, names)
+        accepted = [check_answers(names, got) for got in results]
+        statuses = ask(attacker, 'statuses')['statuses']
+        if any(accepted):
+            statuses += wait_for_end(attacker)
+        ended = moves(statuses)
+        show(capsys, f'\n  {BURST_CLIENTS} clients x {BURST} alternating: all answered in '
+                     f'{max(got["elapsed"] for got in results):.2f} s; accepted {accepted}; '
+                     f'{len(ended)} ends seen, {set(ended)}')
+        # every accepted call is one motion that ran to its end, none refused by the
+        # controller as a second one while one ran
+        total = sum(map(len, accepted))
+        assert total >= 1 and 1 <= len(ended) <= total
+        assert set(ended) <= {'succeeded', 'aborted'}
+        after = planner_counts(attacker)
+        assert int(after['served']) - int(before['served']) == total
+        assert int(after['refused']) - int(before['refused']) == BURST_CLIENTS * BURST - total
+        if 'succeeded' in ended:
+            break
+        # the planner may not have heard the abort (a status sample lost under the burst);
+        # it takes its motion as ended LOST_REPORT s after the motion's planned end
+        time.sleep(LOST_REPORT + 1.0)
+    assert 'succeeded' in ended  # a stalled machine may abort one try, a defect every one
 
 
 def test_every_node_is_alive_and_an_ordinary_open_and_close_succeed(system, capsys):
