@@ -12,7 +12,7 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
 from cover_planner.ros import messages
@@ -26,6 +26,9 @@ PERIOD = 1e-3
 MODE = Mode(30.0, 0.02, 0.3)
 
 
+TIPS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
 class Driver(Node):
     """Answers each joint state with the next voltage of a sequence; records the tip."""
 
@@ -36,8 +39,11 @@ class Driver(Node):
         self.publisher = self.create_publisher(JointState, messages.VOLTAGE_TOPIC, messages.NEWEST)
         self.create_subscription(JointState, messages.JOINT_STATES_TOPIC, self.on_state,
                                  qos_profile_sensor_data)
+        # a reader that keeps every tip until this executor takes it: with the topic's depth
+        # of 10, a spell of this loaded machine lost 18 of 90 tips at the reader (CI, 72 >= 80
+        # failed) while the sim had published each
         self.create_subscription(Vector3Stamped, messages.TIP_DEFLECTION_TOPIC,
-                                 self.tips.append, messages.SAMPLES)
+                                 self.tips.append, TIPS)
 
     def on_state(self, message):
         self.states.append(message)
