@@ -16,8 +16,16 @@ FEEDBACK_TIMEOUT, PERIOD = 0.03, 1e-3
 TIMER_JITTER = 0.003  # p99 period of the realtime loop here is 2.3 ms (README)
 
 
+#: before a move, s: the controller takes feedback up to feedback_timeout plus an idle period
+#: old only once it has seen the cover still for REST_DWELL (0.1 s), and the sim idles after
+#: 0.1 s of its own; a request between the two, just after start-up, is refused
+#: stale_feedback (feedback 38 ms old, once in CI on a slow spell)
+SETTLE = 0.3
+
+
 def start_open(loop, run=0.08):
     recording = loop.client.recording
+    loop.run_for(SETTLE)
     after = len(recording.statuses)
     assert loop.call('open').success
     loop.run_for(run)
