@@ -39,9 +39,7 @@ class Driver(Node):
         self.publisher = self.create_publisher(JointState, messages.VOLTAGE_TOPIC, messages.NEWEST)
         self.create_subscription(JointState, messages.JOINT_STATES_TOPIC, self.on_state,
                                  qos_profile_sensor_data)
-        # a reader that keeps every tip until this executor takes it: with the topic's depth
-        # of 10, a spell of this loaded machine lost 18 of 90 tips at the reader (CI, 72 >= 80
-        # failed) while the sim had published each
+        # a reader that keeps every tip until this executor takes it (the topic's depth is 10)
         self.create_subscription(Vector3Stamped, messages.TIP_DEFLECTION_TOPIC,
                                  self.tips.append, TIPS)
 
@@ -169,7 +167,12 @@ def test_in_realtime_each_state_has_its_tip_deflection():
     try:
         while len(driver.states) < 100:
             executor.spin_once(timeout_sec=1.0)
-        for _ in range(10):  # the tips of the last states
+        # the tips of those states: one executor takes one message a spin, and on a slow
+        # spell the tips queue behind the states (ten more spins once left 18 of 90 behind)
+        wanted = {stamp(state) for state in driver.states[:90]}
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline and \
+                not wanted <= {stamp(tip) for tip in driver.tips}:
             executor.spin_once(timeout_sec=0.01)
     finally:
         executor.shutdown()
