@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from functools import cached_property
 from enum import Enum, StrEnum
 from typing import Optional
 
@@ -124,7 +125,7 @@ class PlanResult:
     binding_limit: Optional[str] = None
     evaluations: int = 0
     compute_time: float = 0.0
-    message: str = ''
+    refusal: str = ''  # why there is no plan, for people ('' when there is one)
     shortest_duration: Optional[float] = None
     vibration: Optional[vibration_plan.VibrationPlan] = None  # with a mode: points, A
     residual_vibration: Optional[float] = None  # A at the nominal mode (m)
@@ -133,6 +134,16 @@ class PlanResult:
     @property
     def ok(self) -> bool:
         return self.status is PlanStatus.OK
+
+    @cached_property
+    def message(self) -> str:
+        """One line for people: what was planned, or why nothing was. Written when first
+        asked for: a plan's own time is the planning (its prose took a tenth of the optimum's)."""
+        if not self.ok:
+            return self.refusal
+        if self.vibration is not None:
+            return vibration_plan.summary(self.vibration, self.binding_limit)
+        return summary(self.profile, self.peaks, self.binding_limit)
 
     @property
     def duration(self) -> float:
@@ -157,7 +168,7 @@ def plan(request: PlanRequest) -> PlanResult:
                    f'({", ".join(f"{n} {v:g}" for n, v in request.effective_limits().items())}'
                    f'): {error}')
         return PlanResult(PlanStatus.OVERFLOW, request, compute_time=time.perf_counter() -
-                          started, message=message)
+                          started, refusal=message)
 
 
 def _plan(request: PlanRequest, started: float) -> PlanResult:
@@ -174,8 +185,7 @@ def _plan(request: PlanRequest, started: float) -> PlanResult:
         return _infeasible(request, limits, peaks, started, fastest)
     elapsed = time.perf_counter() - started
     binding = limits.worst(peaks)[0] if request.min_time else None
-    return PlanResult(PlanStatus.OK, request, profile, peaks, binding, evaluations, elapsed,
-                      summary(profile, peaks, binding))
+    return PlanResult(PlanStatus.OK, request, profile, peaks, binding, evaluations, elapsed)
 
 
 def _fixed_time(request: PlanRequest, limits: Limits
@@ -218,7 +228,7 @@ def _infeasible(request: PlanRequest, limits: Limits, peaks: Optional[Peaks],
         slowed_peaks = slowed.peaks(request.motor)
         if limits.worst(slowed_peaks)[1] <= 1.0:
             return PlanResult(PlanStatus.OK, request, slowed, slowed_peaks, None, 0,
-                              time.perf_counter() - started, summary(slowed, slowed_peaks))
+                              time.perf_counter() - started)
     elapsed = time.perf_counter() - started
     name = limits.worst(peaks if peaks is not None else fastest.peaks(request.motor))[0]
     message = (f'the {name} limit ({getattr(limits, name):g} {UNITS[name]}) cannot '
@@ -226,7 +236,7 @@ def _infeasible(request: PlanRequest, limits: Limits, peaks: Optional[Peaks],
                f'{fastest.t3:.6f} s')
     return PlanResult(PlanStatus.LIMIT_INFEASIBLE, request, binding_limit=name,
                       compute_time=elapsed,
-                      message=message, shortest_duration=fastest.t3)
+                      refusal=message, shortest_duration=fastest.t3)
 
 
 def _with_mode(request: PlanRequest, limits: Limits, started: float) -> PlanResult:
@@ -249,8 +259,7 @@ def _with_mode(request: PlanRequest, limits: Limits, started: float) -> PlanResu
         return _vibration_refusal(request, limits, spec, elapsed)
     binding = vibration_plan.binding_limit(found, limits) if request.min_time else None
     profile = found.motion if found.shaper is None else None
-    text = vibration_plan.summary(found, binding)
-    return PlanResult(PlanStatus.OK, request, profile, found.peaks, binding, 0, elapsed, text,
+    return PlanResult(PlanStatus.OK, request, profile, found.peaks, binding, 0, elapsed,
                       vibration=found, residual_vibration=found.residual,
                       residual_vibration_band=found.band_residual)
 
@@ -274,7 +283,7 @@ def _vibration_refusal(request: PlanRequest, limits: Limits,
                 'no duration found that meets it')
     return PlanResult(PlanStatus.VIBRATION_INFEASIBLE, request, binding_limit='vibration',
                       compute_time=elapsed,
-                      message=f'{what} cannot be met {when}; {shortest}',
+                      refusal=f'{what} cannot be met {when}; {shortest}',
                       shortest_duration=None if fastest is None else fastest.duration)
 
 
