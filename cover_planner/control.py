@@ -163,6 +163,7 @@ class ControlLaw:
         self._hold: Optional[float] = None  # position held after success
         self._ticked: Optional[int] = None
         self._still_since: Optional[int] = None  # stamp from which feedback shows rest
+        self._idle_gap = False  # the newest sample came at the sim's idle rate (_watch_rest)
         self._rested = False  # the last tick found the cover at rest
         self._sent: deque[tuple[int, float]] = deque(maxlen=SENT_HISTORY)
         self.configure(self.settings)
@@ -207,7 +208,7 @@ class ControlLaw:
             return Event(Level.WARN, Reason.FEEDBACK_ORDER,
                          'feedback stamped earlier than the last one ignored', {})
         self.feedback_sample = Feedback(position, velocity, stamp)
-        self._watch_rest(position, velocity, stamp)
+        self._watch_rest(position, velocity, stamp, last)
         if self.state == MOVING and self.settings.learning.enabled and last is not None:
             self._learn(last, self.feedback_sample)
         motion = self.motion
@@ -243,7 +244,7 @@ class ControlLaw:
             raise Refused(Reason.BUSY, 'a motion is running: wait for it to end')
         age = (now - self.feedback_sample.stamp) * NS
         if now - self.feedback_sample.stamp > self._accepted_age_ns():
-            rest = ', plus an idle period at rest' if self.resting() else ''
+            rest = ', plus an idle period at rest' if self._sampled_at_rest() else ''
             raise Refused(Reason.STALE_FEEDBACK, f'the newest feedback is {age:.4f} s old '
                                                  f'(feedback_timeout '
                                                  f'{self.settings.feedback_timeout:g} s{rest})')
@@ -258,7 +259,7 @@ class ControlLaw:
         check_timing(points.duration, start, now, self.settings.period)
         self.motion = Motion(points, start, self.model, fade=start_fade(points, measured))
         self._hold = None
-        self._still_since = None
+        self._still_since, self._idle_gap = None, False
         self._pid.reset()
         self._set(MOVING, Level.OK, Reason.NONE, f'following {len(points.times)} points '
                                                  f'over {points.duration:.4f} s')
@@ -266,8 +267,13 @@ class ControlLaw:
     def _accepted_age_ns(self) -> int:
         """The oldest feedback a trajectory starts from: at rest the sim samples the cover at
         its idle_rate_hz (interface.md, Rest), no lower than the controller's."""
-        rest = self.settings.idle_period_ns if self.resting() else 0
+        rest = self.settings.idle_period_ns if self._sampled_at_rest() else 0
         return self.settings.feedback_timeout_ns + rest
+
+    def _sampled_at_rest(self) -> bool:
+        """Whether the feedback may come at the sim's idle rate: the controller has seen the
+        cover rest, or the sim's samples already come that seldom with the cover still."""
+        return self.resting() or (self.state != MOVING and self._idle_gap)
 
     def _aged_from(self, sample: Feedback) -> int:
         """When feedback starts to age: its stamp, or the motion's start if later (a sample of
@@ -290,12 +296,19 @@ class ControlLaw:
         self.events.append(Event(Level.ERROR, reason, f'trajectory refused: {text}',
                                  {**self.status_values(), 'reason': reason}))
 
-    def _watch_rest(self, position: float, velocity: float, stamp: int) -> None:
+    def _watch_rest(self, position: float, velocity: float, stamp: int,
+                    last: Optional[Feedback]) -> None:
         held = self._hold is None or abs(self._hold - position) <= self.settings.goal_tolerance
         if abs(velocity) > REST_SPEED or not held:
             self._still_since = None
         elif self._still_since is None:
             self._still_since = stamp
+        # a sim samples seldom only at rest (interface.md, Rest): still since the sample
+        # before, and further from it than feedback_timeout, the cover rests, though this
+        # controller may have heard the sim for less than REST_DWELL (at start-up)
+        self._idle_gap = (self._still_since is not None and last is not None
+                          and self._still_since <= last.stamp
+                          and stamp - last.stamp > self.settings.feedback_timeout_ns)
 
     def resting(self) -> bool:
         """No motion runs and the cover has held still (within goal_tolerance of a held

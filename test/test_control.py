@@ -138,6 +138,33 @@ def test_a_trajectory_is_refused_when_the_feedback_is_already_too_old():
     assert law.state == MOVING
 
 
+def test_feedback_at_the_sims_idle_rate_is_taken_before_rest_dwell_has_passed():
+    # start-up: the sim idled (20 Hz) before this controller heard it; one sample alone
+    # may be a sim that died, two still ones further apart than feedback_timeout are its
+    # idle rate, and a trajectory may start from feedback up to an idle period older
+    law = ControlLaw(ControlSettings(), realtime=False)
+    law.feedback(0.0, 0.0, 0)
+    with pytest.raises(Refused, match='0.0400 s old .feedback_timeout 0.03 s.$'):
+        law.accept(points(), 40 * MS)
+    law.feedback(0.0, 0.0, 50 * MS)
+    assert not law.resting()
+    with pytest.raises(Refused, match='0.0810 s old .* plus an idle period at rest'):
+        law.accept(points(), 131 * MS)
+    law.accept(points(), 130 * MS)
+    assert law.state == MOVING
+
+
+@pytest.mark.parametrize('velocities', [(0.0, 0.01), (0.01, 0.0)])
+def test_a_gap_in_feedback_with_the_cover_moving_is_not_the_sims_idle_rate(velocities):
+    # 0.01 rad/s > REST_SPEED in the newest sample, or in the one before it
+    law = ControlLaw(ControlSettings(), realtime=False)
+    law.feedback(0.0, velocities[0], 0)
+    law.feedback(0.0, velocities[1], 50 * MS)
+    with pytest.raises(Refused) as refused:
+        law.accept(points(), 90 * MS)
+    assert refused.value.reason == Reason.STALE_FEEDBACK
+
+
 def test_a_trajectory_published_before_the_controller_started_is_not_replayed():
     law = ControlLaw(ControlSettings(), realtime=False, started=10 * MS)
     law.feedback(0.0, 0.0, 0)

@@ -17,9 +17,9 @@ TIMER_JITTER = 0.003  # p99 period of the realtime loop here is 2.3 ms (README)
 
 
 #: before a move, s: the controller takes feedback up to feedback_timeout plus an idle period
-#: old only once it has seen the cover still for REST_DWELL (0.1 s), and the sim idles after
-#: 0.1 s of its own; a request between the two, just after start-up, is refused
-#: stale_feedback (feedback 38 ms old, once in CI on a slow spell)
+#: old only once the samples show rest (two still ones an idle period apart, or REST_DWELL
+#: of them), and the sim idles after 0.1 s of its own; a request in its first idle period
+#: after start-up can be refused stale_feedback (feedback 38 ms old, once in CI)
 SETTLE = 0.3
 
 
