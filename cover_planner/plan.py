@@ -8,8 +8,8 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from functools import cached_property
 from enum import Enum, StrEnum
+from functools import cached_property
 from typing import Optional
 
 from cover_planner.limits import UNITS, Limits
