@@ -58,6 +58,8 @@ class Drive:
         self._queue: list[tuple[int, int, float]] = []  # (stamp, arrival order, voltage)
         self._received = 0
         self._commanded: Optional[int] = None  # when the last command applied
+        self._arrived: Optional[int] = None  # when the last command was queued
+        self._arrival_gap: Optional[int] = None  # and how long after the one before
         self.configure(max_voltage, command_timeout, load_torque, max_command_lead)
 
     def configure(self, max_voltage: float, command_timeout: float, load_torque: float,
@@ -86,6 +88,9 @@ class Drive:
             self.late += 1
             stamp = arrival
         self._received += 1
+        if self._arrived is not None:
+            self._arrival_gap = arrival - self._arrived
+        self._arrived = arrival
         heapq.heappush(self._queue, (max(stamp, self.time), self._received, voltage))
         return None
 
@@ -142,12 +147,18 @@ class Drive:
         """When the next queued command applies."""
         return self._queue[0][0] if self._queue else None
 
-    def resting(self) -> bool:
+    def resting(self, busy_gap: int = 0) -> bool:
         """Nothing will change unless a command or a load does: the voltage and load have
         been steady for REST_DWELL, no queued command differs, the motor is still and the
-        cover's tip has stopped ringing (interface.md, Rest)."""
+        cover's tip has stopped ringing (interface.md, Rest); and commands do not come
+        closer together than busy_gap (ns), the last within REST_DWELL: a controller at its
+        full rate has not seen the rest yet (at start-up, a sim that idled before it) and
+        wants the cover sampled at full rate."""
         plant = self.plant
         if self.time - self.changed < REST_DWELL_NS:
+            return False
+        if self._arrival_gap is not None and self._arrival_gap < busy_gap and \
+                self.time - self._arrived < REST_DWELL_NS:
             return False
         if any(voltage != self.voltage for _, _, voltage in self._queue):
             return False

@@ -162,7 +162,7 @@ class Sim(Node):
             queued = drive.next_stamp()
             if due or (queued is not None and queued <= now):
                 self._say(drive.advance_to(now))
-            resting = bool(self._idle_ns) and drive.resting()
+            resting = self._at_rest(drive)
             if resting:
                 # queued commands change nothing: each applies at its stamp in the next
                 # step's exact integration, with no wake of its own (a wake costs 0.1 ms
@@ -176,6 +176,12 @@ class Sim(Node):
             self._publish()
         self._command_wake.arm(resting)  # at rest, a command wakes the loop
         return wake - now
+
+    def _at_rest(self, drive: Drive) -> bool:
+        """Whether the sim samples at its idle rate: the drive rests, and commands come no
+        closer than half an idle period (a controller at rest sends one per idle period of
+        its own, no shorter than the sim's)."""
+        return bool(self._idle_ns) and drive.resting(self._idle_ns // 2)
 
     def _take(self, drive: Drive, message: JointState, arrival: int, name: str) -> None:
         command = messages.command_sample(message, name)
@@ -234,7 +240,7 @@ class Sim(Node):
         with self._lock:
             drive = self._drive
             faults = dict(drive.faults)
-            resting = self._mode == 'realtime' and self._idle_ns and drive.resting()
+            resting = self._mode == 'realtime' and self._at_rest(drive)
             values = {'time_mode': self._mode,
                       'rate_hz': self.settings['idle_rate_hz'] if resting else
                       self.settings['rate_hz'],

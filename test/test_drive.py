@@ -98,3 +98,25 @@ def test_the_cover_rests_once_the_motor_is_still_and_the_tip_stops_ringing():
     d.plant.motor = MotorParameters(load_gain=10.0)
     d.advance_to(T0 + 5001 * MS)
     assert not d.resting()
+
+
+def test_commands_at_a_controllers_full_rate_keep_the_drive_awake_until_they_come_seldom():
+    # start-up: a sim idling, then a controller at 1 kHz that has not seen the rest yet
+    d = Drive(Plant(MotorParameters()), T0)
+    d.advance_to(T0 + 200 * MS)
+    idle_half = 25 * MS  # half the sim's 20 Hz idle period
+    assert d.resting(idle_half)
+    for k in range(3):  # the same 0 V, a millisecond apart
+        d.submit(0.0, T0 + (201 + k) * MS, T0 + (200 + k) * MS)
+    d.advance_to(T0 + 203 * MS)
+    assert not d.resting(idle_half) and d.resting()
+    # the controller rests: one command per idle period (50 ms)
+    d.submit(0.0, T0 + 253 * MS, T0 + 250 * MS)
+    d.advance_to(T0 + 253 * MS)
+    assert d.resting(idle_half)
+    # commands that stop at full rate (a controller that died) keep it awake REST_DWELL
+    d.submit(0.0, T0 + 261 * MS, T0 + 260 * MS)
+    d.advance_to(T0 + 300 * MS)
+    assert not d.resting(idle_half)
+    d.advance_to(T0 + 361 * MS)
+    assert d.resting(idle_half)
