@@ -16,10 +16,9 @@ FEEDBACK_TIMEOUT, PERIOD = 0.03, 1e-3
 TIMER_JITTER = 0.003  # p99 period of the realtime loop here is 2.3 ms (README)
 
 
-#: before a move, s: the controller takes feedback up to feedback_timeout plus an idle period
-#: old only once the samples show rest (two still ones an idle period apart, or REST_DWELL
-#: of them), and the sim idles after 0.1 s of its own; a request in its first idle period
-#: after start-up can be refused stale_feedback (feedback 38 ms old, once in CI)
+#: before a move, s: the loop settles first, as a user's start-up would (a request just after
+#: start-up was refused stale_feedback once in CI, feedback 38 ms old, before the sim sampled
+#: at full rate for a controller at full rate)
 SETTLE = 0.3
 
 
