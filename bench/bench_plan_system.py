@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import statistics
 import tempfile
-import time
 from pathlib import Path
 
 from cover_sim.deployment import Deployment, Move
@@ -66,8 +65,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as logs, \
             Deployment(args.domain, Path(logs), parameters=PARAMETERS) as deployment:
         deployment.start(system=True)
-        tuner = deployment.start_client('tuner')
-        time.sleep(1.0)
+        tuner = deployment.start_client('tuner', 'planner')
+        ready = tuner.expect('ready', timeout=60.0)
+        if not (ready and ready['up']):
+            raise RuntimeError(f'the tuner found no parameter services: {ready}')
         for index in range(args.rounds):
             # the kinds take turns at opening and closing
             for kind in (('quiet', 'tuned') if index % 2 else ('tuned', 'quiet')):

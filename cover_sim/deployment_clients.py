@@ -7,7 +7,7 @@ bystander  subscribes joint_states (reliable) and cover/voltage_command, does no
            the harness SIGKILLs it mid-motion.
 tuner      sets a node's parameter when told `{"cmd": "set", "node": N, "name": P, "value": V}`
            (rcl_interfaces' SetParameters, as rqt or `ros2 param set` do) and says when
-           the answer came.
+           the answer came; `tuner NODE ...` is ready once those nodes' services are.
 relay      forwards raw_joint_states to joint_states; told `{"cmd": "hold", "seconds": S}`
            it holds every sample for S and then publishes them all at once (a stall, then
            a burst of old samples, as DDS delivered them with shared memory: doc/deployment.md,
@@ -261,11 +261,14 @@ def run_bystander() -> None:
         executor.spin_once(timeout_sec=0.05)
 
 
-def run_tuner() -> None:
+def run_tuner(*nodes: str) -> None:
     node = Node('tuner')
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    clients: dict[str, AsyncParameterClient] = {}
+    # a request sent before its service is matched is lost, as `ros2 param set` knows: the
+    # clients of the nodes named at start wait for their services, then the tuner is ready
+    clients = {name: AsyncParameterClient(node, name) for name in nodes}
+    say(event='ready', up=all(c.wait_for_services(timeout_sec=30.0) for c in clients.values()))
     lines = commands()
     while True:
         spin_until(executor, lambda: not lines.empty(), 3600.0, step=0.005)
