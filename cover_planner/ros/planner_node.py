@@ -94,7 +94,8 @@ class Planner(Node):
         self._log = NodeLog(self.get_logger())
         self._admission = Admission()
         self._plans = PlanCache(render=messages.to_message)
-        self._plan_ahead = None  # the one-shot timer that plans the rest moves ahead
+        self._plan_ahead = None  # the timer that plans new settings' rest moves ahead
+        self._new_settings: tuple = ()  # (values, fixed, looks left) it plans for
         self._rest_watch = None  # the timer that looks for the cover at rest
         self._fixed: dict[str, Any] = {}  # the PlanRequest fields the settings fix
         self._travel = DEFAULT_TRAVEL
@@ -129,24 +130,27 @@ class Planner(Node):
                                                      values['goal_tolerance'],
                                                      values['state_timeout'],
                                                      values['rest_velocity'])
-        self._schedule_prepare(0.0, values, fixed, DEFERRED_LOOKS)
+        self._new_settings = (values, fixed, DEFERRED_LOOKS)
+        self._look_again(0.0)
         self._fixed, self._travel = fixed, travel
 
-    def _schedule_prepare(self, delay: float, values: dict[str, Any], fixed: dict[str, Any],
-                          looks: int) -> None:
-        if self._plan_ahead is not None:
-            self.destroy_timer(self._plan_ahead)
-        self._plan_ahead = self.create_timer(delay,
-                                             lambda: self._prepare(values, fixed, looks))
+    def _look_again(self, delay: float) -> None:
+        """_prepare in delay s: one timer whose period changes, none made at every look."""
+        if self._plan_ahead is None:
+            self._plan_ahead = self.create_timer(delay, self._prepare)
+        else:
+            self._plan_ahead.timer_period_ns = round(delay * 1e9)
+            self._plan_ahead.reset()
 
-    def _prepare(self, values: dict[str, Any], fixed: dict[str, Any], looks: int) -> None:
+    def _prepare(self) -> None:
         """Plan the rest moves ahead (a request before this is planned when it comes), once
         no motion runs: in one process with the controller (cover-system), 20 ms of
         planning beside its 1 kHz thread made 12-18 of a move's 185 periods late
         (bench/bench_plan_system.py); a request during a motion is refused anyway."""
-        now = self.get_clock().now().nanoseconds
-        if looks > 0 and self._admission.in_motion(now):
-            self._schedule_prepare(SETTLE_PERIOD, values, fixed, looks - 1)
+        values, fixed, looks = self._new_settings
+        if looks > 0 and self._admission.in_motion(self.get_clock().now().nanoseconds):
+            self._new_settings = (values, fixed, looks - 1)
+            self._look_again(SETTLE_PERIOD)
             return
         self.destroy_timer(self._plan_ahead)
         self._plan_ahead = None
