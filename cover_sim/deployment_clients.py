@@ -8,6 +8,9 @@ bystander  subscribes joint_states (reliable) and cover/voltage_command, does no
 tuner      sets a node's parameter when told `{"cmd": "set", "node": N, "name": P, "value": V}`
            (rcl_interfaces' SetParameters, as rqt or `ros2 param set` do) and says when
            the answer came; `tuner NODE ...` is ready once those nodes' services are.
+rates      told `{"cmd": "record", "seconds": S}`, records when joint_states and
+           cover/voltage_command arrive (best effort: every sample the transport delivers)
+           for S s, from when it has heard both, and says the times.
 relay      forwards raw_joint_states to joint_states; told `{"cmd": "hold", "seconds": S}`
            it holds every sample for S and then publishes them all at once (a stall, then
            a burst of old samples, as DDS delivered them with shared memory: doc/deployment.md,
@@ -261,6 +264,42 @@ def run_bystander() -> None:
         executor.spin_once(timeout_sec=0.05)
 
 
+def run_rates() -> None:
+    node = Node('rates')
+    arrivals: dict[str, list[float]] = {'states': [], 'commands': []}
+    heard = {'states': False, 'commands': False}
+    recording = threading.Event()
+
+    def on_state(message: JointState, info: dict) -> None:
+        heard['states'] = True
+        if recording.is_set():
+            arrivals['states'].append(received(info))
+
+    def on_command(message: JointState, info: dict) -> None:
+        heard['commands'] = True
+        if recording.is_set():
+            arrivals['commands'].append(received(info))
+
+    node.create_subscription(JointState, JOINT_STATES, on_state, qos_profile_sensor_data)
+    node.create_subscription(JointState, VOLTAGE, on_command, qos_profile_sensor_data)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    lines = commands()
+    while True:
+        spin_until(executor, lambda: not lines.empty(), 3600.0, step=0.005)
+        command = lines.get()
+        if command is None or command['cmd'] == 'quit':
+            return
+        # matched to both publishers first: discovery took up to 2 s here
+        spin_until(executor, lambda: all(heard.values()), 30.0, step=0.005)
+        started = time.monotonic()
+        recording.set()
+        spin_until(executor, lambda: False, command['seconds'], step=0.005)
+        recording.clear()
+        say(event='rates', t=started, **arrivals)
+        arrivals = {'states': [], 'commands': []}
+
+
 def run_tuner(*nodes: str) -> None:
     node = Node('tuner')
     executor = SingleThreadedExecutor()
@@ -333,7 +372,7 @@ def serve(roles: dict[str, Callable[..., None]]) -> None:
 
 def main() -> None:
     serve({'monitor': run_monitor, 'bystander': run_bystander, 'relay': run_relay,
-           'tuner': run_tuner})
+           'tuner': run_tuner, 'rates': run_rates})
 
 
 if __name__ == '__main__':

@@ -58,6 +58,11 @@ JOIN_FAILURES_ALLOWED = 3  # moves ended before their bystander's kill, over all
 BURST_TRIES = 3            # scenarios tried until one is still moving when the hold starts
 MOVES, BYSTANDER_KILLS, SIM_KILLS, CPU_SECONDS = 10, 5, 3, 3.0
 DOMAIN, SIGINT_DOMAIN, BURST_DOMAIN, HALF_OPEN_DOMAIN = 141, 142, 143, 149
+STARTUP_DOMAIN = 150
+# a controller at full rate beside a sim that could idle: recorded in 0.1 s windows for
+# RECORD_S, from SIM_ALONE_S after start; at full rate a window holds ~100 samples, at 20 Hz 2
+SIM_ALONE_S, RECORD_S, WINDOW_S, FULL_RATE_WINDOW = 1.0, 2.0, 0.1, 50
+STARTUP_MOVES = 5
 HALF_OPEN_RAD = 1.0  # where the sim starts the cover: neither rest position
 # the planner needs two still looks 50 ms apart, then plans: a user asks later than this
 AT_REST_S = 1.0
@@ -237,3 +242,33 @@ def test_a_cover_found_half_open_is_planned_for_ahead_and_its_first_move_succeed
         [m.data['response'] for m in moves]
     assert [m.data['state'] for m in moves] == ['succeeded', 'succeeded'], \
         [m.line() for m in moves]
+
+
+def test_a_controller_at_full_rate_gets_full_rate_feedback_from_a_sim_that_could_idle(
+        tmp_path):
+    # the sim samples at 20 Hz only at rest, and a controller at full rate has not seen the
+    # rest (at start-up) or never rests (idle_rate_hz 0): before, the sim idled beside it
+    # and requests were refused stale_feedback on its 20 Hz samples (2 of these 5 moves)
+    parameters = {'controller': {'idle_rate_hz': 0.0}}
+    with Deployment(STARTUP_DOMAIN, tmp_path, parameters=parameters) as deployment:
+        deployment.start()
+        probe = deployment.start_client('rates')
+        time.sleep(SIM_ALONE_S)  # the cover at rest for the sim
+        probe.send(cmd='record', seconds=RECORD_S)
+        seen = probe.expect('rates', timeout=RECORD_S + 30.0)
+        moves = [deployment.move() for _ in range(STARTUP_MOVES)]
+        report('moves beside a controller at full rate', moves)
+        nodes_alive(deployment)
+    assert seen is not None, 'the probe recorded nothing'
+    windows = int(RECORD_S / WINDOW_S)
+    counts = {key: [0] * windows for key in ('states', 'commands')}
+    for key, times in counts.items():
+        for t in seen[key]:
+            index = int((t - seen['t']) / WINDOW_S)
+            if 0 <= index < windows:
+                times[index] += 1
+    print(f"per {WINDOW_S:g} s: joint_states {counts['states']}\n"
+          f"           commands {counts['commands']}")
+    assert min(counts['commands']) >= FULL_RATE_WINDOW
+    assert min(counts['states']) >= FULL_RATE_WINDOW
+    assert [m.data['state'] for m in moves] == ['succeeded'] * STARTUP_MOVES
