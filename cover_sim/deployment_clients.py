@@ -75,6 +75,14 @@ def commands() -> queue.Queue:
     return lines
 
 
+def next_command(executor, lines: queue.Queue):
+    """The next command from stdin (commands()), spinning executor until it comes; None at
+    end of file or on quit."""
+    spin_until(executor, lambda: not lines.empty(), 3600.0, step=0.005)
+    command = lines.get()
+    return None if command is None or command['cmd'] == 'quit' else command
+
+
 def received(info: dict) -> float:
     """When DDS received a message, on time.monotonic(): not when this executor got to it,
     so that gaps and the order of voltages and statuses are the delivery's and not this
@@ -240,11 +248,7 @@ def run_monitor(qos_name: str) -> None:
     executor.add_node(node)
     process = MonitorProcess(node, executor)
     lines = commands()
-    while True:
-        process.spin_until(lambda: not lines.empty(), 3600.0)
-        command = lines.get()
-        if command is None or command['cmd'] == 'quit':
-            return
+    while (command := next_command(executor, lines)) is not None:
         action = command.pop('cmd')
         getattr(process, action)(**command)
 
@@ -285,11 +289,7 @@ def run_rates() -> None:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     lines = commands()
-    while True:
-        spin_until(executor, lambda: not lines.empty(), 3600.0, step=0.005)
-        command = lines.get()
-        if command is None or command['cmd'] == 'quit':
-            return
+    while (command := next_command(executor, lines)) is not None:
         # matched to both publishers first: discovery took up to 2 s here
         spin_until(executor, lambda: all(heard.values()), 30.0, step=0.005)
         started = time.monotonic()
@@ -309,11 +309,7 @@ def run_tuner(*nodes: str) -> None:
     clients = {name: AsyncParameterClient(node, name) for name in nodes}
     say(event='ready', up=all(c.wait_for_services(timeout_sec=30.0) for c in clients.values()))
     lines = commands()
-    while True:
-        spin_until(executor, lambda: not lines.empty(), 3600.0, step=0.005)
-        command = lines.get()
-        if command is None or command['cmd'] == 'quit':
-            return
+    while (command := next_command(executor, lines)) is not None:
         name = command['node']
         client = clients.setdefault(name, AsyncParameterClient(node, name))
         sent = time.monotonic()
