@@ -1,6 +1,7 @@
 """Feedback that stops, arrives late, goes backwards, jumps or turns NaN: the controller
 notices, never commands NaN, and aborts to 0 V where it cannot go on safely."""
 import math
+import time
 from collections import deque
 
 import pytest
@@ -8,6 +9,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from diagnostic_msgs.msg import DiagnosticStatus
 from trajectory_msgs.msg import JointTrajectory
@@ -129,3 +131,41 @@ def test_bad_feedback(fault, fault_at, outcome, reason):
     assert all(math.isfinite(c) for c in drive.commands)
     if outcome == 'aborted':
         assert drive.commands[-1] == 0.0
+
+
+def test_the_latched_status_ends_with_the_abort_when_the_executor_was_preempted():
+    """The executor takes a trajectory's `moving`, then is held up (here 0.1 s in the loop's
+    wake) while the control thread, at full rate, aborts the motion on feedback that stopped:
+    the latched status must still end `aborted`, or every reader takes the cover as moving
+    for good (it did: the planner then refused every request busy)."""
+    context = Context()
+    rclpy.init(context=context, domain_id=DOMAIN + 1)
+    drive = FaultyDrive('stop', 0.0, context=context)
+    controller = Controller(context=context, parameter_overrides=[
+        Parameter('idle_rate_hz', value=0.0)])
+    wake = controller._loop.wake
+
+    def preempted_wake():
+        time.sleep(0.1)  # past feedback_timeout: the control thread aborts meanwhile
+        wake()
+    controller._loop.wake = preempted_wake
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(drive)
+    executor.add_node(controller)
+    message = messages.to_message(profile_points(plan(PlanRequest(0.0, MOVE, 0.2)).profile),
+                                  'cover_joint')
+    try:
+        for _ in range(300):
+            executor.spin_once(timeout_sec=0.01)
+        drive.trajectories.publish(message)
+        drive.started = drive.get_clock().now()
+        while drive.elapsed() < 0.6:
+            executor.spin_once(timeout_sec=0.01)
+    finally:
+        executor.shutdown()
+        drive.destroy_node()
+        controller.destroy_node()
+        rclpy.try_shutdown(context=context)
+    states = [values['state'] for values, _ in drive.statuses]
+    assert 'aborted' in states, drive.statuses
+    assert states[-1] == 'aborted', states

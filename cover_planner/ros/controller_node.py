@@ -36,6 +36,7 @@ from cover_planner.parameters import IDLE_RATE_HZ, JOINT_NAME, MAX_POSITION, MIN
 from cover_planner.pid import PidGains
 from cover_planner.travel import Travel
 from cover_planner.ros.diagnostics import Diagnostics, Report
+from cover_planner.ros.outbox import Outbox
 from cover_planner.ros.polling import Polled, RealtimeLoop, ignore, take_all
 
 DEFAULT_GAINS = PidGains()
@@ -117,6 +118,7 @@ class Controller(Node):
         self._schedule = CommandSchedule(self._law)
         self._timer = self._loop = None
         self._warn_once = WarnOnce(self._log)
+        self._events = Outbox(self._report)  # put under self._lock: sent in the law's order
         self.settings = Settings(self, PARAMS, self._apply)
         self._voltage = self.create_publisher(JointState, messages.VOLTAGE_TOPIC, messages.NEWEST)
         self._status = self.create_publisher(DiagnosticStatus, messages.STATUS_TOPIC,
@@ -163,9 +165,9 @@ class Controller(Node):
         with self._lock:
             self._take_feedback()
             command = self._law.tick(now)
-            events = self._law.take_events()
+            self._events.put(self._law.take_events())
         self._voltage.publish(messages.voltage_command(self.settings['joint_name'], command, now))
-        self._report(events)
+        self._events.flush()
 
     def _tick_realtime(self) -> int:
         """Every grid instant that has come: its voltage, stamped grid + command_lead; the ns
@@ -174,12 +176,12 @@ class Controller(Node):
             self._take_feedback()
             now = self.get_clock().now().nanoseconds
             commands = self._schedule.wake(now)
-            events = self._law.take_events()
+            self._events.put(self._law.take_events())
             delay = self._schedule.grid.next - now
         name = self.settings['joint_name']
         for stamp, command in commands:
             self._voltage.publish(messages.voltage_command(name, command, stamp))
-        self._report(events)
+        self._events.flush()
         return delay
 
     def _take_feedback(self) -> None:
@@ -219,19 +221,18 @@ class Controller(Node):
                 self._law.refuse(error.reason, str(error))
             except ValueError as error:  # the message itself: joint names, sizes, times
                 self._law.refuse(Reason.BAD_TRAJECTORY, str(error))
-            events = self._law.take_events()
+            self._events.put(self._law.take_events())
         if self._loop is not None:
             self._loop.wake()
-        self._report(events)
+        self._events.flush()
 
     # status -----------------------------------------------------------------------------
-    def _report(self, events: list[Event]) -> None:
-        for event in events:
-            if event.level == Level.OK:
-                self._log.info(event.text)
-            else:
-                self._log.error(event.text)
-            self._publish_status(event)
+    def _report(self, event: Event) -> None:
+        if event.level == Level.OK:
+            self._log.info(event.text)
+        else:
+            self._log.error(event.text)
+        self._publish_status(event)
 
     def _diagnose(self) -> Report:
         """/diagnostics: the period statistics (interface.md); times in s."""
