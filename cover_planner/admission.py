@@ -19,9 +19,10 @@ from cover_planner.plan_cache import Settling
 
 PENDING_GRACE = 1.0  # s past a published motion's end without word from the controller
 #: s past the end of a motion this planner published after which a `moving` with no end
-#: reported is taken as a report lost (the latched status's last sample once never came,
-#: under a burst of 800 calls): the controller itself refuses a trajectory while it moves,
-#: and reports within its goal_time (0.5 s by default) after the end
+#: reported is taken as a report lost (a controller of ours once latched `moving` after its
+#: `aborted`, sent from two threads; another controller may do worse): the controller
+#: itself refuses a trajectory while it moves, and reports within its goal_time (0.5 s by
+#: default) after the end
 LOST_REPORT = 5.0
 SETTLE_PERIOD = 0.05  # s between looks at the joint state while waiting for the cover to rest
 SETTLE_LOOKS = 100  # looks (5 s) after which a cover that never came to rest is left alone

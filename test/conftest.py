@@ -13,8 +13,15 @@ from unittest import mock
 
 import pytest
 
+from cover_sim.freeze import FreezeWatch
+
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', '61')
+
+# the CPU watchers of the realtime tests: wake every FREEZE_PERIOD_S (at 1 ms they took 3 %
+# of a CPU each, a wake-up costing ~40 us here, beside nodes that fill the machine) and note
+# wake-ups FREEZE_THRESHOLD_S late
+FREEZE_PERIOD_S, FREEZE_THRESHOLD_S = 0.005, 0.003
 
 #: the modules whose every test creates rclpy contexts or nodes, or starts processes
 ROS_MODULES = {
@@ -61,3 +68,11 @@ def pytest_runtest_setup(item):
 def pytest_runtest_call(item):
     with _pure(item):
         return (yield)
+
+
+@pytest.fixture(scope='module')
+def freeze():
+    """Watchers of every CPU while a module's realtime moves run (cover_sim/freeze.py): a
+    move run while a CPU stopped is tried again, as one stalled by the machine."""
+    with FreezeWatch(FREEZE_THRESHOLD_S, FREEZE_PERIOD_S) as watch:
+        yield watch

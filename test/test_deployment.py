@@ -9,6 +9,7 @@ in about 2 minutes.
 """
 
 import math
+import statistics
 import time
 
 import pytest
@@ -42,12 +43,17 @@ STALLED_MOVE_FRACTION = 0.10
 # on its own stalls in every try.
 STALE_FEEDBACK = 'feedback older than feedback_timeout'
 FEEDBACK_TIMEOUT_MS = ControlSettings().feedback_timeout * 1e3  # the controller's default
-MOVE_TRIES = 2
+# So was a move during which a CPU stopped for longer than MACHINE_STOP_S, as watchers
+# that run no ROS saw it (cover_sim/freeze.py): in one CI run a close after a long rest,
+# 0.23 deg with 20 of 211 periods late, while 1-2 such stops a minute are this VM's floor.
+MOVE_TRIES = 3
 ABORT_DELAY_MS = 80.0      # kill (or feedback held) -> aborted status at the monitor (target 50)
 LONG_REST_S = 5.0          # a move after this long at idle rate, against one after SETTLE
-# tracking of the move after a long rest: as good as after a short one, within this factor
-# or 0.02 deg, whichever is larger
-REST_TRACKING_FACTOR, REST_TRACKING_DEG = 3.0, 0.02
+# tracking of the moves after a long rest: as good as after a short one, within this factor
+# or 0.02 deg, whichever is larger, as the median of REST_PAIRS (a single move varies more:
+# 0.0006-0.06 deg over 10 moves after short rests, 0.022 deg after a long one in a run where
+# the short one had 0.0006 and no CPU stopped)
+REST_TRACKING_FACTOR, REST_TRACKING_DEG, REST_PAIRS = 3.0, 0.02, 3
 FEEDBACK_HOLD_S = 0.5      # feedback held this long, then released as a burst
 # |command| bound through the burst: the planned move peaks at 12 V, while a command from a
 # fictitious state (old samples taken as new, or predicted too far) runs into the 24 V clamp
@@ -61,8 +67,9 @@ DOMAIN, SIGINT_DOMAIN, BURST_DOMAIN, HALF_OPEN_DOMAIN = 141, 142, 143, 149
 STARTUP_DOMAIN = 150
 # a controller at full rate beside a sim that could idle: recorded in 0.1 s windows for
 # RECORD_S, from SIM_ALONE_S after start; at full rate a window holds ~100 samples, at 20 Hz 2
-SIM_ALONE_S, RECORD_S, WINDOW_S, FULL_RATE_WINDOW = 1.0, 2.0, 0.1, 100
+SIM_ALONE_S, RECORD_S, WINDOW_S = 1.0, 2.0, 0.1
 FULL_RATE_SHARE = 0.5  # before: states at 2 of the commands' ~100 per window
+ABOVE_IDLE = 10  # the commands heard, against a controller's at its idle rate
 STARTUP_MOVES = 5
 HALF_OPEN_RAD = 1.0  # where the sim starts the cover: neither rest position
 # the planner needs two still looks 50 ms apart, then plans: a user asks later than this
@@ -82,10 +89,14 @@ def report(title, moves):
         print(f'  {move.line()}')
 
 
-def stalled_by_machine(move):
-    """Over STALLED_MOVE_FRACTION of its periods late, or aborted on stale feedback while
-    joint_states stopped for the monitor too."""
-    return move.late_fraction > STALLED_MOVE_FRACTION or (
+def stalled_by_machine(move, freeze):
+    """Over STALLED_MOVE_FRACTION of its periods late, aborted on stale feedback while
+    joint_states stopped for the monitor too, or run while a CPU stopped (printed)."""
+    stops = freeze.stopped(move.data['t_request'], move.data['t_done'])
+    if stops:
+        print(f'  {move.data["direction"]}: a CPU stopped for '
+              + ', '.join(f'{length * 1e3:.1f}' for _, length in stops) + ' ms')
+    return bool(stops) or move.late_fraction > STALLED_MOVE_FRACTION or (
         move.aborted and STALE_FEEDBACK in move.data['status_message']
         and move.max_gap_ms > FEEDBACK_TIMEOUT_MS)
 
@@ -107,15 +118,15 @@ def test_the_idle_nodes_use_little_cpu(system):
         assert 0.5 * IDLE_RATE_HZ <= rate <= 1.5 * IDLE_RATE_HZ, idle
 
 
-def test_consecutive_moves_succeed_and_track_closely(system):
+def test_consecutive_moves_succeed_and_track_closely(system, freeze):
     nodes_alive(system)
     for attempt in range(1, MOVE_TRIES + 1):
         moves = consecutive_moves(system, MOVES)
         report(f'{MOVES} consecutive moves, try {attempt}', moves)
-        stalled = [m for m in moves if stalled_by_machine(m)]
+        stalled = [m for m in moves if stalled_by_machine(m, freeze)]
         if not stalled:
             break
-        print(f'{len(stalled)} move(s) stalled by the machine (over '
+        print(f'{len(stalled)} move(s) stalled by the machine (a CPU stopped, over '
               f'{STALLED_MOVE_FRACTION:.0%} of their periods late, or joint_states stopped '
               f'for the monitor too)')
     errors = sorted(m.tracking_error_deg for m in moves)
@@ -136,17 +147,28 @@ def test_consecutive_moves_succeed_and_track_closely(system):
     assert late <= LATE_PERCENT
 
 
-def test_a_move_after_a_long_rest_is_as_good_as_one_after_a_short_rest(system):
+def test_a_move_after_a_long_rest_is_as_good_as_one_after_a_short_rest(system, freeze):
     """At rest the nodes wake at idle_rate_hz; a request brings full rate back at once, so
     the move is neither refused nor started worse."""
     nodes_alive(system)
-    short = system.move()
-    time.sleep(LONG_REST_S)
-    long = system.move()
-    report(f'after {SETTLE} s and after {LONG_REST_S} s at rest', [short, long])
-    assert short.succeeded and long.succeeded, [short.line(), long.line()]
-    assert long.tracking_error_deg <= max(REST_TRACKING_FACTOR * short.tracking_error_deg,
-                                          REST_TRACKING_DEG)
+    pairs = []
+    for pair in range(1, REST_PAIRS + 1):
+        for attempt in range(1, MOVE_TRIES + 1):
+            short = system.move()
+            time.sleep(LONG_REST_S)
+            long = system.move()
+            report(f'after {SETTLE} s and after {LONG_REST_S} s at rest, pair {pair}, '
+                   f'try {attempt}', [short, long])
+            if not [m for m in (short, long) if stalled_by_machine(m, freeze)]:
+                break
+        pairs.append((short, long))
+    assert all(m.succeeded for pair in pairs for m in pair), [m.line() for p in pairs for m in p]
+    shorts, longs = ([m.tracking_error_deg for m in moves] for moves in zip(*pairs))
+    print(f'median tracking error after a short rest {statistics.median(shorts):.4f} deg, '
+          f'after a long one {statistics.median(longs):.4f} deg')
+    assert statistics.median(longs) <= max(REST_TRACKING_FACTOR * statistics.median(shorts),
+                                           REST_TRACKING_DEG)
+    assert max(longs) <= WORST_TRACKING_ERROR_DEG
 
 
 def test_a_bystander_killed_mid_motion_stalls_nothing(system):
@@ -252,7 +274,7 @@ def test_a_cover_found_half_open_is_planned_for_ahead_and_its_first_move_succeed
 
 
 def test_a_controller_at_full_rate_gets_full_rate_feedback_from_a_sim_that_could_idle(
-        tmp_path):
+        tmp_path, freeze):
     # the sim samples at 20 Hz only at rest, and a controller at full rate has not seen the
     # rest (at start-up) or never rests (idle_rate_hz 0): before, the sim idled beside it
     # and requests were refused stale_feedback on its 20 Hz samples (2 of these 5 moves)
@@ -266,7 +288,7 @@ def test_a_controller_at_full_rate_gets_full_rate_feedback_from_a_sim_that_could
         for attempt in range(1, MOVE_TRIES + 1):
             moves = [deployment.move() for _ in range(STARTUP_MOVES)]
             report(f'moves beside a controller at full rate, try {attempt}', moves)
-            if not any(map(stalled_by_machine, moves)):
+            if not [m for m in moves if stalled_by_machine(m, freeze)]:
                 break
         nodes_alive(deployment)
     assert seen is not None, 'the probe recorded nothing'
@@ -279,9 +301,10 @@ def test_a_controller_at_full_rate_gets_full_rate_feedback_from_a_sim_that_could
                 times[index] += 1
     print(f"per {WINDOW_S:g} s: joint_states {counts['states']}\n"
           f"           commands {counts['commands']}")
-    # as this one probe hears both (a slow spell of the machine slows both for it: 11-64
-    # per window in one CI run): the controller far above its 2 at rest, the sim with it
+    # as this one probe hears both (it falls behind on a busy machine: 11-64 per window in
+    # one CI run, 795 of the 2000 commands in a local one): the controller far above its
+    # idle rate (the premise), the sim with it (the point)
     states, commands = sum(counts['states']), sum(counts['commands'])
-    assert commands >= FULL_RATE_SHARE * FULL_RATE_WINDOW * windows
+    assert commands >= ABOVE_IDLE * IDLE_RATE_HZ * RECORD_S
     assert states >= FULL_RATE_SHARE * commands
     assert [m.data['state'] for m in moves] == ['succeeded'] * STARTUP_MOVES

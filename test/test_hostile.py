@@ -7,12 +7,10 @@ What each input got is printed (pytest -s).
 """
 import math
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
-from cover_planner.admission import LOST_REPORT
 from cover_sim.deployment import Deployment, Process
 
 DOMAIN = 171
@@ -216,9 +214,6 @@ def test_bursts_from_four_clients_at_once_run_one_move_at_a_time(system, capsys)
         assert int(after['refused']) - int(before['refused']) == BURST_CLIENTS * BURST - total
         if 'succeeded' in ended:
             break
-        # the planner may not have heard the abort (a status sample lost under the burst);
-        # it takes its motion as ended LOST_REPORT s after the motion's planned end
-        time.sleep(LOST_REPORT + 1.0)
     assert 'succeeded' in ended  # a stalled machine may abort one try, a defect every one
 
 

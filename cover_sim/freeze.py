@@ -1,0 +1,127 @@
+"""Whether the machine itself stopped: the floor under every realtime figure.
+
+One process per CPU, pinned to it, under SCHED_FIFO where allowed (priority 90, above every
+thread of the nodes), sleeps a period (1 ms by default) at a time and notes each wake-up
+more than a threshold late. Nothing of ROS runs there. A late wake-up on one CPU is that CPU busy in the
+kernel (this VM's kernel does not preempt kernel code); one on every CPU at the same instant
+is the whole machine stopped (a VM's vCPUs descheduled by its host), which no process inside
+can prevent: a 1 kHz loop, its DDS traffic and its peers all stop with it.
+
+Used by bench/bench_freeze.py, and by the realtime tests (FreezeWatch) to tell a move the
+machine stopped from one the nodes got wrong. Times are time.monotonic(), one clock for
+every process here.
+"""
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import queue
+import time
+from typing import Optional
+
+PRIORITY = 90
+PERIOD_S = 1e-3
+#: s a CPU may stop and a realtime move still be judged on its merits: the loops absorb stops
+#: shorter than their command_lead (3 ms); one of 10 ms on the CPU a node runs on holds its
+#: command or its samples back 7 ms past that (bench_freeze here: 1-2 a minute per CPU)
+MACHINE_STOP_S = 0.010
+
+
+def watch(cpu: int, stop, threshold: float, period: float, out) -> None:
+    """Until stop (a shared byte) is set, sleeping period at a time, each wake-up on one CPU
+    more than threshold late as (cpu, when it was due, how late in s: the CPU certainly
+    stopped for that long); then (cpu, whether SCHED_FIFO was granted, None)."""
+    os.sched_setaffinity(0, {cpu})
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PRIORITY))
+        realtime = True
+    except OSError:
+        realtime = False
+    last = time.monotonic()
+    while not stop.value:
+        time.sleep(period)
+        now = time.monotonic()
+        if now - last - period > threshold:
+            out.put((cpu, last + period, now - last - period))
+        last = now
+    out.put((cpu, realtime, None))
+
+
+def machine_wide(late: dict[int, list], threshold: float) -> list[tuple[float, float]]:
+    """Intervals during which every CPU was stalled at once, longer than threshold: (start,
+    length)."""
+    intervals = sorted(((start, start + length) for start, length in next(iter(late.values()))))
+    for other in list(late.values())[1:]:
+        spans = [(s, s + length) for s, length in other]
+        intervals = [(max(a, c), min(b, d)) for a, b in intervals for c, d in spans
+                     if min(b, d) - max(a, c) > threshold]
+    return [(a, b - a) for a, b in intervals]
+
+
+class FreezeWatch:
+    """The watchers on every CPU, from start() to stop(); stalls() as they have come."""
+
+    def __init__(self, threshold: float, period: float = PERIOD_S) -> None:
+        self.threshold = threshold
+        self.cpus = sorted(os.sched_getaffinity(0))
+        self.late: dict[int, list[tuple[float, float]]] = {cpu: [] for cpu in self.cpus}
+        self.realtime: dict[int, bool] = {}
+        spawn = multiprocessing.get_context('spawn')  # not a fork of a process running DDS
+        self._stop = spawn.RawValue('b', 0)  # read every period: no lock, no system call
+        self._out = spawn.Queue()
+        self._workers = [spawn.Process(target=watch, daemon=True,
+                                       args=(cpu, self._stop, threshold, period, self._out))
+                         for cpu in self.cpus]
+
+    def __enter__(self) -> 'FreezeWatch':
+        self.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    def start(self) -> None:
+        for worker in self._workers:
+            worker.start()
+
+    def stop(self) -> None:
+        self._stop.value = 1
+        while len(self.realtime) < len(self._workers) and self._collect(timeout=5.0):
+            pass
+        for worker in self._workers:
+            worker.join(5.0)
+
+    def _collect(self, timeout: Optional[float] = None) -> bool:
+        """Take one report (waiting up to timeout; None: only what has come); False if none."""
+        try:
+            cpu, start, length = self._out.get(timeout=timeout) if timeout else \
+                self._out.get_nowait()
+        except queue.Empty:
+            return False
+        if length is None:
+            self.realtime[cpu] = start
+        else:
+            self.late[cpu].append((start, length))
+        return True
+
+    def stalls(self, start: float = -math.inf, end: float = math.inf,
+               longer_than: Optional[float] = None,
+               every_cpu: bool = True) -> list[tuple[float, float]]:
+        """Each stall, as (start, length), longer than longer_than (default: the threshold) that
+        overlaps [start, end] of time.monotonic(), as reported so far (a watcher reports a
+        stall when it wakes from it): of every CPU at once, or of any one."""
+        while self._collect():
+            pass
+        floor = self.threshold if longer_than is None else longer_than
+        found = machine_wide(self.late, self.threshold) if every_cpu else \
+            sorted(stall for late in self.late.values() for stall in late)
+        return [(at, length) for at, length in found
+                if length > floor and at < end and at + length > start]
+
+    def stopped(self, start: float, end: float) -> list[tuple[float, float]]:
+        """The stops of some CPU longer than MACHINE_STOP_S during [start, end]: a move then
+        says more about the machine than about the nodes (waits a little for the watchers'
+        reports of stops that end by end)."""
+        time.sleep(max(0.0, end + 2 * MACHINE_STOP_S - time.monotonic()))
+        return self.stalls(start, end, MACHINE_STOP_S, every_cpu=False)
