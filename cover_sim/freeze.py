@@ -4,8 +4,9 @@ One process per CPU, pinned to it, under SCHED_FIFO where allowed (priority 90, 
 thread of the nodes), sleeps a period (1 ms by default) at a time and notes each wake-up
 more than a threshold late. Nothing of ROS runs there. A late wake-up on one CPU is that
 CPU busy in the kernel (this VM's kernel does not preempt kernel code) or descheduled by the
-host; one on every CPU at the same instant is the whole machine stopped (a VM's vCPUs descheduled by its host), which no process inside
-can prevent: a 1 kHz loop, its DDS traffic and its peers all stop with it.
+host; one on every CPU at the same instant is the whole machine stopped (a VM's vCPUs
+descheduled by its host), which no process inside can prevent: a 1 kHz loop, its DDS
+traffic and its peers all stop with it.
 
 Used by bench/bench_freeze.py, and by the realtime tests (FreezeWatch) to tell a move the
 machine stopped from one the nodes got wrong. Times are time.monotonic(), one clock for
