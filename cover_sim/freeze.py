@@ -19,7 +19,9 @@ import multiprocessing
 import os
 import queue
 import time
-from typing import Optional
+from typing import Callable, Optional, TypeVar
+
+T = TypeVar('T')
 
 PRIORITY = 90
 PERIOD_S = 1e-3
@@ -27,6 +29,7 @@ PERIOD_S = 1e-3
 #: shorter than their command_lead (3 ms); one of 10 ms on the CPU a node runs on holds its
 #: command or its samples back 7 ms past that (bench_freeze here: 1-2 a minute per CPU)
 MACHINE_STOP_S = 0.010
+MACHINE_TRIES = 3  # runs of a realtime scenario, when each failed while a CPU stopped
 
 
 def watch(cpu: int, stop, threshold: float, period: float, out) -> None:
@@ -126,3 +129,21 @@ class FreezeWatch:
         reports of stops that end by end)."""
         time.sleep(max(0.0, end + 2 * MACHINE_STOP_S - time.monotonic()))
         return self.stalls(start, end, MACHINE_STOP_S, every_cpu=False)
+
+    def retried(self, scenario: Callable[[], T], tries: int = MACHINE_TRIES,
+                say: Callable[[str], None] = print) -> T:
+        """scenario() (which asserts what it tests), run again when it failed while some CPU
+        stopped (stopped()), at most tries times: its result; a failure with no stop, or the
+        last one, is raised."""
+        for attempt in range(1, tries + 1):
+            started = time.monotonic()
+            try:
+                return scenario()
+            except AssertionError as failure:
+                stops = self.stopped(started, time.monotonic())
+                if not stops or attempt == tries:
+                    raise
+                say('failed while a CPU stopped for '
+                    + ', '.join(f'{length * 1e3:.1f}' for _, length in stops)
+                    + f' ms, tried again: {str(failure).splitlines()[0]}')
+        raise AssertionError('no tries')  # tries < 1

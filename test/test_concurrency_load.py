@@ -1,8 +1,8 @@
 """Many clients at once, requests while moving, and the realtime loop on a loaded machine."""
+import functools
 import math
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -11,9 +11,6 @@ from cover_planner.codes import Reason, code_of
 
 DOMAIN = 85
 OPEN = math.radians(120.0)
-# a move aborted while a CPU stopped (cover_sim/freeze.py; in one CI run the feedback was
-# 232 ms old) is tried again, at most this many times: one that fails with no stop fails
-MOVE_TRIES = 3
 
 
 def test_many_clients_at_once_get_one_consistent_answer():
@@ -78,19 +75,18 @@ def burner():
 def test_realtime_loop_holds_with_the_other_core_loaded(burner, freeze, capsys):
     loop = ClosedLoop(time_mode='realtime', domain_id=DOMAIN + 2)
     report = []
+
+    def succeeded(name):
+        move = loop.move(name)
+        assert move.status and move.status['state'] == 'succeeded', move.status
+        return move
+
+    def say(text):
+        with capsys.disabled():
+            print(f'\n  loaded realtime: {text}', end='')
     try:
         for name in ('open', 'close', 'open', 'close'):
-            for _ in range(MOVE_TRIES):
-                started = time.monotonic()
-                move = loop.move(name)
-                stops = freeze.stopped(started, time.monotonic())
-                if move.status and move.status['state'] == 'succeeded' or not stops:
-                    break
-                with capsys.disabled():
-                    print(f'\n  loaded realtime {name}: {move.status}, while a CPU stopped '
-                          f'for {max(length for _, length in stops) * 1e3:.1f} ms: again',
-                          end='')
-            assert move.status and move.status['state'] == 'succeeded', (move.status, stops)
+            move = freeze.retried(functools.partial(succeeded, name), say=say)
             report.append((name, int(move.status['late_periods']),
                            int(move.status['control_periods']),
                            math.degrees(move.value('max_tracking_error_rad'))))

@@ -1,7 +1,8 @@
 """Faults: a node dies or restarts mid-motion, feedback goes bad. The cover stays safe.
 
 Node deaths are in realtime mode, like hardware: in simulated mode the sim is the clock, and
-when it dies time itself stops.
+when it dies time itself stops. A realtime scenario that failed while a CPU stopped is run
+again (cover_sim/freeze.py): one that fails with no stop fails.
 """
 import math
 
@@ -31,11 +32,23 @@ def start_open(loop, run=0.08):
     return after
 
 
+def said(capsys):
+    """How a realtime scenario tried again reports it (freeze.retried)."""
+    def say(text):
+        with capsys.disabled():
+            print(f'\n  {text}', end='')
+    return say
+
+
 def terminal(loop, after, timeout=10.0):
     return loop.wait_for_end(after, wall_timeout=timeout)
 
 
-def test_sim_dies_mid_motion_controller_aborts_to_zero_volts_then_recovers(capsys):
+def test_sim_dies_mid_motion_controller_aborts_to_zero_volts_then_recovers(freeze, capsys):
+    freeze.retried(lambda: sim_dies(capsys), say=said(capsys))
+
+
+def sim_dies(capsys):
     loop = ClosedLoop(time_mode='realtime', domain_id=DOMAIN)
     try:
         recording = loop.client.recording
@@ -65,7 +78,12 @@ def test_sim_dies_mid_motion_controller_aborts_to_zero_volts_then_recovers(capsy
         loop.close()
 
 
-def test_controller_dies_mid_motion_sim_stops_driving_and_the_cover_coasts_to_rest():
+def test_controller_dies_mid_motion_sim_stops_driving_and_the_cover_coasts_to_rest(
+        freeze, capsys):
+    freeze.retried(controller_dies, say=said(capsys))
+
+
+def controller_dies():
     loop = ClosedLoop(time_mode='realtime', domain_id=DOMAIN + 1)
     try:
         recording = loop.client.recording
