@@ -29,27 +29,43 @@ PERIOD_S = 1e-3
 #: shorter than their command_lead (3 ms); one of 10 ms on the CPU a node runs on holds its
 #: command or its samples back 7 ms past that (bench_freeze here: 1-2 a minute per CPU)
 MACHINE_STOP_S = 0.010
-MACHINE_TRIES = 3  # runs of a realtime scenario, when each failed while a CPU stopped
+#: the share of the CPUs' time the host took (steal, in /proc/stat) during a realtime move
+#: past which it too is judged the machine's: the nodes fill about half of this 2-core VM,
+#: and in one slow spell (no CPU stopped 10 ms) 22 % of their periods were late
+MACHINE_STEAL = 0.10
+MACHINE_TRIES = 3  # runs of a realtime scenario, when each failed while the machine was away
+STEAL_PERIOD_S = 0.05  # s between samples of the steal time, by the first CPU's watcher
+TICKS_PER_SECOND = os.sysconf('SC_CLK_TCK')
 
 
-def watch(cpu: int, stop, threshold: float, period: float, out) -> None:
+def steal_ticks() -> int:
+    """The time the host took from every CPU of this VM so far, in clock ticks."""
+    with open('/proc/stat') as stat:
+        return int(stat.readline().split()[8])
+
+
+def watch(cpu: int, stop, threshold: float, period: float, out, steal: bool) -> None:
     """Until stop (a shared byte) is set, sleeping period at a time, each wake-up on one CPU
-    more than threshold late as (cpu, when it was due, how late in s: the CPU certainly
-    stopped for that long); then (cpu, whether SCHED_FIFO was granted, None)."""
+    more than threshold late as ('late', cpu, when it was due, how late in s: the CPU
+    certainly stopped for that long), and if steal, ('steal', time, steal_ticks()) every
+    STEAL_PERIOD_S; then ('done', cpu, whether SCHED_FIFO was granted)."""
     os.sched_setaffinity(0, {cpu})
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PRIORITY))
         realtime = True
     except OSError:
         realtime = False
-    last = time.monotonic()
+    last = sampled = time.monotonic()
     while not stop.value:
         time.sleep(period)
         now = time.monotonic()
         if now - last - period > threshold:
-            out.put((cpu, last + period, now - last - period))
+            out.put(('late', cpu, last + period, now - last - period))
+        if steal and now - sampled >= STEAL_PERIOD_S:
+            out.put(('steal', now, steal_ticks()))
+            sampled = now
         last = now
-    out.put((cpu, realtime, None))
+    out.put(('done', cpu, realtime))
 
 
 def machine_wide(late: dict[int, list], threshold: float) -> list[tuple[float, float]]:
@@ -71,11 +87,13 @@ class FreezeWatch:
         self.cpus = sorted(os.sched_getaffinity(0))
         self.late: dict[int, list[tuple[float, float]]] = {cpu: [] for cpu in self.cpus}
         self.realtime: dict[int, bool] = {}
+        self.steal: list[tuple[float, int]] = []  # (time.monotonic(), steal_ticks())
         spawn = multiprocessing.get_context('spawn')  # not a fork of a process running DDS
         self._stop = spawn.RawValue('b', 0)  # read every period: no lock, no system call
         self._out = spawn.Queue()
         self._workers = [spawn.Process(target=watch, daemon=True,
-                                       args=(cpu, self._stop, threshold, period, self._out))
+                                       args=(cpu, self._stop, threshold, period, self._out,
+                                             cpu == self.cpus[0]))
                          for cpu in self.cpus]
 
     def __enter__(self) -> 'FreezeWatch':
@@ -99,14 +117,18 @@ class FreezeWatch:
     def _collect(self, timeout: Optional[float] = None) -> bool:
         """Take one report (waiting up to timeout; None: only what has come); False if none."""
         try:
-            cpu, start, length = self._out.get(timeout=timeout) if timeout else \
+            kind, *report = self._out.get(timeout=timeout) if timeout else \
                 self._out.get_nowait()
         except queue.Empty:
             return False
-        if length is None:
-            self.realtime[cpu] = start
-        else:
+        if kind == 'late':
+            cpu, start, length = report
             self.late[cpu].append((start, length))
+        elif kind == 'steal':
+            self.steal.append(tuple(report))
+        else:
+            cpu, realtime = report
+            self.realtime[cpu] = realtime
         return True
 
     def stalls(self, start: float = -math.inf, end: float = math.inf,
@@ -123,27 +145,46 @@ class FreezeWatch:
         return [(at, length) for at, length in found
                 if length > floor and at < end and at + length > start]
 
-    def stopped(self, start: float, end: float) -> list[tuple[float, float]]:
-        """The stops of some CPU longer than MACHINE_STOP_S during [start, end]: a move then
-        says more about the machine than about the nodes (waits a little for the watchers'
-        reports of stops that end by end)."""
-        time.sleep(max(0.0, end + 2 * MACHINE_STOP_S - time.monotonic()))
-        return self.stalls(start, end, MACHINE_STOP_S, every_cpu=False)
+    def stolen(self, start: float, end: float) -> float:
+        """The share of the CPUs' time the host took (steal) from the last sample before
+        start to the first after end; nan without both."""
+        while self._collect():
+            pass
+        before = [sample for sample in self.steal if sample[0] <= start]
+        after = [sample for sample in self.steal if sample[0] >= end]
+        if not before or not after:
+            return math.nan
+        (t0, ticks0), (t1, ticks1) = before[-1], after[0]
+        return (ticks1 - ticks0) / ((t1 - t0) * TICKS_PER_SECOND * len(self.cpus))
+
+    def away(self, start: float, end: float) -> str:
+        """What took the machine away from the nodes during [start, end], for people ('' if
+        nothing did): some CPU stopped longer than MACHINE_STOP_S, or the host took more
+        than MACHINE_STEAL of the CPUs' time. A move then says more about the machine than
+        about the nodes. Waits for the watchers' reports up to a little past end."""
+        time.sleep(max(0.0, end + 2 * STEAL_PERIOD_S - time.monotonic()))
+        stops = self.stalls(start, end, MACHINE_STOP_S, every_cpu=False)
+        stolen = self.stolen(start, end)
+        said = []
+        if stops:
+            said.append('a CPU stopped for '
+                        + ', '.join(f'{length * 1e3:.1f}' for _, length in stops) + ' ms')
+        if stolen > MACHINE_STEAL:
+            said.append(f'the host took {stolen:.0%} of the CPUs\' time')
+        return ' and '.join(said)
 
     def retried(self, scenario: Callable[[], T], tries: int = MACHINE_TRIES,
                 say: Callable[[str], None] = print) -> T:
-        """scenario() (which asserts what it tests), run again when it failed while some CPU
-        stopped (stopped()), at most tries times: its result; a failure with no stop, or the
-        last one, is raised."""
+        """scenario() (which asserts what it tests), run again when it failed while the
+        machine was away (away()), at most tries times: its result; a failure with the
+        machine there, or the last one, is raised."""
         for attempt in range(1, tries + 1):
             started = time.monotonic()
             try:
                 return scenario()
             except AssertionError as failure:
-                stops = self.stopped(started, time.monotonic())
-                if not stops or attempt == tries:
+                away = self.away(started, time.monotonic())
+                if not away or attempt == tries:
                     raise
-                say('failed while a CPU stopped for '
-                    + ', '.join(f'{length * 1e3:.1f}' for _, length in stops)
-                    + f' ms, tried again: {str(failure).splitlines()[0]}')
+                say(f'failed while {away}, tried again: {str(failure).splitlines()[0]}')
         raise AssertionError('no tries')  # tries < 1

@@ -44,8 +44,9 @@ STALLED_MOVE_FRACTION = 0.10
 STALE_FEEDBACK = 'feedback older than feedback_timeout'
 FEEDBACK_TIMEOUT_MS = ControlSettings().feedback_timeout * 1e3  # the controller's default
 # So was a move during which a CPU stopped for longer than MACHINE_STOP_S, as watchers
-# that run no ROS saw it (cover_sim/freeze.py): in one CI run a close after a long rest,
-# 0.23 deg with 20 of 211 periods late, while 1-2 such stops a minute are this VM's floor.
+# that run no ROS saw it, or the host took more than MACHINE_STEAL of the CPUs' time
+# (cover_sim/freeze.py): in one CI run a close after a long rest, 0.23 deg with 20 of 211
+# periods late, while 1-2 such stops a minute are this VM's floor.
 MOVE_TRIES = 3
 ABORT_DELAY_MS = 80.0      # kill (or feedback held) -> aborted status at the monitor (target 50)
 LONG_REST_S = 5.0          # a move after this long at idle rate, against one after SETTLE
@@ -91,12 +92,11 @@ def report(title, moves):
 
 def stalled_by_machine(move, freeze):
     """Over STALLED_MOVE_FRACTION of its periods late, aborted on stale feedback while
-    joint_states stopped for the monitor too, or run while a CPU stopped (printed)."""
-    stops = freeze.stopped(move.data['t_request'], move.data['t_done'])
-    if stops:
-        print(f'  {move.data["direction"]}: a CPU stopped for '
-              + ', '.join(f'{length * 1e3:.1f}' for _, length in stops) + ' ms')
-    return bool(stops) or move.late_fraction > STALLED_MOVE_FRACTION or (
+    joint_states stopped for the monitor too, or run while the machine was away (printed)."""
+    away = freeze.away(move.data['t_request'], move.data['t_done'])
+    if away:
+        print(f'  {move.data["direction"]}: {away}')
+    return bool(away) or move.late_fraction > STALLED_MOVE_FRACTION or (
         move.aborted and STALE_FEEDBACK in move.data['status_message']
         and move.max_gap_ms > FEEDBACK_TIMEOUT_MS)
 
@@ -126,7 +126,7 @@ def test_consecutive_moves_succeed_and_track_closely(system, freeze):
         stalled = [m for m in moves if stalled_by_machine(m, freeze)]
         if not stalled:
             break
-        print(f'{len(stalled)} move(s) stalled by the machine (a CPU stopped, over '
+        print(f'{len(stalled)} move(s) stalled by the machine (away, over '
               f'{STALLED_MOVE_FRACTION:.0%} of their periods late, or joint_states stopped '
               f'for the monitor too)')
     errors = sorted(m.tracking_error_deg for m in moves)
