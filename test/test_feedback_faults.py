@@ -92,18 +92,15 @@ class FaultyDrive(Node):
         self.states.publish(message)
 
 
-@pytest.mark.parametrize('fault, fault_at, outcome, reason', [
-    ('stop', 0.05, 'aborted', 'stale_feedback'),
-    ('nan', 0.05, 'aborted', 'stale_feedback'),
-    ('jump', 0.05, 'aborted', 'path_tolerance'),
-    ('late', 0.0, 'succeeded', ''),  # a transport delay of 4 ms throughout the move
-    ('backwards', 0.05, 'succeeded', ''),
-])
-def test_bad_feedback(fault, fault_at, outcome, reason):
+def run_move(fault, fault_at, domain_id, overrides=(), held=None):
+    """A FaultyDrive and a Controller in one executor: 300 spins to settle, then the paper's
+    move; the drive after 0.6 s of it. held(controller) may replace a part of it first."""
     context = Context()
-    rclpy.init(context=context, domain_id=DOMAIN)
+    rclpy.init(context=context, domain_id=domain_id)
     drive = FaultyDrive(fault, fault_at, context=context)
-    controller = Controller(context=context)
+    controller = Controller(context=context, parameter_overrides=list(overrides))
+    if held is not None:
+        held(controller)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(drive)
     executor.add_node(controller)
@@ -122,6 +119,18 @@ def test_bad_feedback(fault, fault_at, outcome, reason):
         drive.destroy_node()
         controller.destroy_node()
         rclpy.try_shutdown(context=context)
+    return drive
+
+
+@pytest.mark.parametrize('fault, fault_at, outcome, reason', [
+    ('stop', 0.05, 'aborted', 'stale_feedback'),
+    ('nan', 0.05, 'aborted', 'stale_feedback'),
+    ('jump', 0.05, 'aborted', 'path_tolerance'),
+    ('late', 0.0, 'succeeded', ''),  # a transport delay of 4 ms throughout the move
+    ('backwards', 0.05, 'succeeded', ''),
+])
+def test_bad_feedback(fault, fault_at, outcome, reason):
+    drive = run_move(fault, fault_at, DOMAIN)
     ends = [(values, text) for values, text in drive.statuses
             if values['state'] in ('succeeded', 'aborted')]
     assert ends, drive.statuses
@@ -138,34 +147,15 @@ def test_the_latched_status_ends_with_the_abort_when_the_executor_was_preempted(
     wake) while the control thread, at full rate, aborts the motion on feedback that stopped:
     the latched status must still end `aborted`, or every reader takes the cover as moving
     for good (it did: the planner then refused every request busy)."""
-    context = Context()
-    rclpy.init(context=context, domain_id=DOMAIN + 1)
-    drive = FaultyDrive('stop', 0.0, context=context)
-    controller = Controller(context=context, parameter_overrides=[
-        Parameter('idle_rate_hz', value=0.0)])
-    wake = controller._loop.wake
+    def preempted(controller):
+        wake = controller._loop.wake
 
-    def preempted_wake():
-        time.sleep(0.1)  # past feedback_timeout: the control thread aborts meanwhile
-        wake()
-    controller._loop.wake = preempted_wake
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(drive)
-    executor.add_node(controller)
-    message = messages.to_message(profile_points(plan(PlanRequest(0.0, MOVE, 0.2)).profile),
-                                  'cover_joint')
-    try:
-        for _ in range(300):
-            executor.spin_once(timeout_sec=0.01)
-        drive.trajectories.publish(message)
-        drive.started = drive.get_clock().now()
-        while drive.elapsed() < 0.6:
-            executor.spin_once(timeout_sec=0.01)
-    finally:
-        executor.shutdown()
-        drive.destroy_node()
-        controller.destroy_node()
-        rclpy.try_shutdown(context=context)
+        def preempted_wake():
+            time.sleep(0.1)  # past feedback_timeout: the control thread aborts meanwhile
+            wake()
+        controller._loop.wake = preempted_wake
+    drive = run_move('stop', 0.0, DOMAIN + 1, [Parameter('idle_rate_hz', value=0.0)],
+                     preempted)
     states = [values['state'] for values, _ in drive.statuses]
     assert 'aborted' in states, drive.statuses
     assert states[-1] == 'aborted', states
