@@ -79,11 +79,16 @@ def move(client, executor, name):
 
 
 @pytest.mark.parametrize('name', ['open', 'close'])
-def test_round_trip_across_processes_in_realtime(system, name):
+def test_round_trip_across_processes_in_realtime(system, freeze, name):
     client, executor, processes = system
     assert all(p.poll() is None for p in processes)
-    status = move(client, executor, name)
-    assert status['state'] == 'succeeded', status
+
+    def round_trip():
+        status = move(client, executor, name)
+        assert status['state'] == 'succeeded', status
+        return status
+    # a move the machine stopped (cover_sim/freeze.py) is tried again; one it did not, fails
+    status = freeze.retried(round_trip)
     assert math.degrees(float(status['max_tracking_error_rad'])) < 5.7  # path_tolerance
 
 
