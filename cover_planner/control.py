@@ -242,11 +242,11 @@ class ControlLaw:
             raise Refused(Reason.NO_FEEDBACK, 'no feedback on joint_states yet')
         if self.state == MOVING:
             raise Refused(Reason.BUSY, 'a motion is running: wait for it to end')
-        age, allowed = (now - self.feedback_sample.stamp) * NS, self._accepted_age_ns()
-        if now - self.feedback_sample.stamp > allowed:
+        age_ns, allowed = now - self.feedback_sample.stamp, self._accepted_age_ns()
+        if age_ns > allowed:
             rest = ', plus an idle period at rest' if \
                 allowed > self.settings.feedback_timeout_ns else ''
-            raise Refused(Reason.STALE_FEEDBACK, f'the newest feedback is {age:.4f} s old '
+            raise Refused(Reason.STALE_FEEDBACK, f'the newest feedback is {age_ns * NS:.4f} s old '
                                                  f'(feedback_timeout '
                                                  f'{self.settings.feedback_timeout:g} s{rest})')
         measured = self.feedback_sample.position

@@ -274,18 +274,16 @@ def run_rates() -> None:
     heard = {'states': False, 'commands': False}
     recording = threading.Event()
 
-    def on_state(message: JointState, info: dict) -> None:
-        heard['states'] = True
-        if recording.is_set():
-            arrivals['states'].append(received(info))
+    def arrived(key: str) -> Callable[[JointState, dict], None]:
+        def on_message(message: JointState, info: dict) -> None:
+            heard[key] = True
+            if recording.is_set():
+                arrivals[key].append(received(info))
+        return on_message
 
-    def on_command(message: JointState, info: dict) -> None:
-        heard['commands'] = True
-        if recording.is_set():
-            arrivals['commands'].append(received(info))
-
-    node.create_subscription(JointState, JOINT_STATES, on_state, qos_profile_sensor_data)
-    node.create_subscription(JointState, VOLTAGE, on_command, qos_profile_sensor_data)
+    node.create_subscription(JointState, JOINT_STATES, arrived('states'),
+                             qos_profile_sensor_data)
+    node.create_subscription(JointState, VOLTAGE, arrived('commands'), qos_profile_sensor_data)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     lines = commands()

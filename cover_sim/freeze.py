@@ -131,14 +131,18 @@ class FreezeWatch:
             self.realtime[cpu] = realtime
         return True
 
+    def _drain(self) -> None:
+        """Take every report that has come."""
+        while self._collect():
+            pass
+
     def stalls(self, start: float = -math.inf, end: float = math.inf,
                longer_than: Optional[float] = None,
                every_cpu: bool = True) -> list[tuple[float, float]]:
         """Each stall, as (start, length), longer than longer_than (default: the threshold) that
         overlaps [start, end] of time.monotonic(), as reported so far (a watcher reports a
         stall when it wakes from it): of every CPU at once, or of any one."""
-        while self._collect():
-            pass
+        self._drain()
         floor = self.threshold if longer_than is None else longer_than
         found = machine_wide(self.late, self.threshold) if every_cpu else \
             sorted(stall for late in self.late.values() for stall in late)
@@ -148,8 +152,7 @@ class FreezeWatch:
     def stolen(self, start: float, end: float) -> float:
         """The share of the CPUs' time the host took (steal) from the last sample before
         start to the first after end; nan without both."""
-        while self._collect():
-            pass
+        self._drain()
         before = [sample for sample in self.steal if sample[0] <= start]
         after = [sample for sample in self.steal if sample[0] >= end]
         if not before or not after:

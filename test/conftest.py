@@ -73,6 +73,6 @@ def pytest_runtest_call(item):
 @pytest.fixture(scope='module')
 def freeze():
     """Watchers of every CPU while a module's realtime moves run (cover_sim/freeze.py): a
-    move run while a CPU stopped is tried again, as one stalled by the machine."""
+    move run while the machine was away is tried again, as one stalled by the machine."""
     with FreezeWatch(FREEZE_THRESHOLD_S, FREEZE_PERIOD_S) as watch:
         yield watch

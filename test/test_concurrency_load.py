@@ -80,13 +80,9 @@ def test_realtime_loop_holds_with_the_other_core_loaded(burner, freeze, capsys):
         move = loop.move(name)
         assert move.status and move.status['state'] == 'succeeded', move.status
         return move
-
-    def say(text):
-        with capsys.disabled():
-            print(f'\n  loaded realtime: {text}', end='')
     try:
         for name in ('open', 'close', 'open', 'close'):
-            move = freeze.retried(functools.partial(succeeded, name), say=say)
+            move = freeze.retried(functools.partial(succeeded, name))
             report.append((name, int(move.status['late_periods']),
                            int(move.status['control_periods']),
                            math.degrees(move.value('max_tracking_error_rad'))))

@@ -101,6 +101,21 @@ def stalled_by_machine(move, freeze):
         and move.max_gap_ms > FEEDBACK_TIMEOUT_MS)
 
 
+def unstalled(freeze, title, make):
+    """make() -> moves, reported, and made again while the machine stalled any of them
+    (stalled_by_machine), MOVE_TRIES times at most: the last moves."""
+    for attempt in range(1, MOVE_TRIES + 1):
+        moves = make()
+        report(f'{title}, try {attempt}', moves)
+        stalled = [m for m in moves if stalled_by_machine(m, freeze)]
+        if not stalled:
+            break
+        print(f'{len(stalled)} move(s) stalled by the machine (away, over '
+              f'{STALLED_MOVE_FRACTION:.0%} of their periods late, or joint_states stopped '
+              f'for the monitor too)')
+    return moves
+
+
 def nodes_alive(system):
     dead = system.dead()
     assert not dead, f'nodes exited: {dead}'
@@ -120,15 +135,8 @@ def test_the_idle_nodes_use_little_cpu(system):
 
 def test_consecutive_moves_succeed_and_track_closely(system, freeze):
     nodes_alive(system)
-    for attempt in range(1, MOVE_TRIES + 1):
-        moves = consecutive_moves(system, MOVES)
-        report(f'{MOVES} consecutive moves, try {attempt}', moves)
-        stalled = [m for m in moves if stalled_by_machine(m, freeze)]
-        if not stalled:
-            break
-        print(f'{len(stalled)} move(s) stalled by the machine (away, over '
-              f'{STALLED_MOVE_FRACTION:.0%} of their periods late, or joint_states stopped '
-              f'for the monitor too)')
+    moves = unstalled(freeze, f'{MOVES} consecutive moves',
+                      lambda: consecutive_moves(system, MOVES))
     errors = sorted(m.tracking_error_deg for m in moves)
     error, late = worst(errors), late_percent(moves)
     typical = errors[len(errors) // 2]
@@ -151,17 +159,14 @@ def test_a_move_after_a_long_rest_is_as_good_as_one_after_a_short_rest(system, f
     """At rest the nodes wake at idle_rate_hz; a request brings full rate back at once, so
     the move is neither refused nor started worse."""
     nodes_alive(system)
-    pairs = []
-    for pair in range(1, REST_PAIRS + 1):
-        for attempt in range(1, MOVE_TRIES + 1):
-            short = system.move()
-            time.sleep(LONG_REST_S)
-            long = system.move()
-            report(f'after {SETTLE} s and after {LONG_REST_S} s at rest, pair {pair}, '
-                   f'try {attempt}', [short, long])
-            if not [m for m in (short, long) if stalled_by_machine(m, freeze)]:
-                break
-        pairs.append((short, long))
+
+    def short_then_long():
+        short = system.move()
+        time.sleep(LONG_REST_S)
+        return [short, system.move()]
+    pairs = [unstalled(freeze, f'after {SETTLE} s and after {LONG_REST_S} s at rest, pair '
+                               f'{number}', short_then_long)
+             for number in range(1, REST_PAIRS + 1)]
     assert all(m.succeeded for pair in pairs for m in pair), [m.line() for p in pairs for m in p]
     shorts, longs = ([m.tracking_error_deg for m in moves] for moves in zip(*pairs))
     print(f'median tracking error after a short rest {statistics.median(shorts):.4f} deg, '
@@ -285,11 +290,8 @@ def test_a_controller_at_full_rate_gets_full_rate_feedback_from_a_sim_that_could
         time.sleep(SIM_ALONE_S)  # the cover at rest for the sim
         probe.send(cmd='record', seconds=RECORD_S)
         seen = probe.expect('rates', timeout=RECORD_S + 30.0)
-        for attempt in range(1, MOVE_TRIES + 1):
-            moves = [deployment.move() for _ in range(STARTUP_MOVES)]
-            report(f'moves beside a controller at full rate, try {attempt}', moves)
-            if not [m for m in moves if stalled_by_machine(m, freeze)]:
-                break
+        moves = unstalled(freeze, 'moves beside a controller at full rate',
+                          lambda: [deployment.move() for _ in range(STARTUP_MOVES)])
         nodes_alive(deployment)
     assert seen is not None, 'the probe recorded nothing'
     windows = int(RECORD_S / WINDOW_S)

@@ -1,8 +1,8 @@
 """Faults: a node dies or restarts mid-motion, feedback goes bad. The cover stays safe.
 
 Node deaths are in realtime mode, like hardware: in simulated mode the sim is the clock, and
-when it dies time itself stops. A realtime scenario that failed while a CPU stopped is run
-again (cover_sim/freeze.py): one that fails with no stop fails.
+when it dies time itself stops. A realtime scenario that failed while the machine was away
+is run again (cover_sim/freeze.py): one that fails with the machine there fails.
 """
 import math
 
@@ -32,20 +32,12 @@ def start_open(loop, run=0.08):
     return after
 
 
-def said(capsys):
-    """How a realtime scenario tried again reports it (freeze.retried)."""
-    def say(text):
-        with capsys.disabled():
-            print(f'\n  {text}', end='')
-    return say
-
-
 def terminal(loop, after, timeout=10.0):
     return loop.wait_for_end(after, wall_timeout=timeout)
 
 
 def test_sim_dies_mid_motion_controller_aborts_to_zero_volts_then_recovers(freeze, capsys):
-    freeze.retried(lambda: sim_dies(capsys), say=said(capsys))
+    freeze.retried(lambda: sim_dies(capsys))
 
 
 def sim_dies(capsys):
@@ -78,9 +70,8 @@ def sim_dies(capsys):
         loop.close()
 
 
-def test_controller_dies_mid_motion_sim_stops_driving_and_the_cover_coasts_to_rest(
-        freeze, capsys):
-    freeze.retried(controller_dies, say=said(capsys))
+def test_controller_dies_mid_motion_sim_stops_driving_and_the_cover_coasts_to_rest(freeze):
+    freeze.retried(controller_dies)
 
 
 def controller_dies():
