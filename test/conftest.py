@@ -25,7 +25,7 @@ FREEZE_PERIOD_S, FREEZE_THRESHOLD_S = 0.005, 0.003
 
 #: the modules whose every test creates rclpy contexts or nodes, or starts processes
 ROS_MODULES = {
-    'test_bad_input', 'test_closed_loop', 'test_concurrency_load', 'test_demo',
+    'test_bad_input', 'test_closed_loop', 'test_collector', 'test_concurrency_load', 'test_demo',
     'test_deployment', 'test_faults', 'test_feedback_faults', 'test_fuzz', 'test_hostile',
     'test_identify_loop', 'test_identify_motor_loop', 'test_loop_failure', 'test_node_log',
     'test_packaging', 'test_planner_rest', 'test_planner_vibration', 'test_processes',

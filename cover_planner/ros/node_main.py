@@ -2,6 +2,7 @@
 and a warning that is said once."""
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -105,6 +106,10 @@ def run(node_class, args=None, *more_classes) -> None:
         for make in (node_class, *more_classes):
             nodes.append(_start(make))
             executor.add_node(nodes[-1])
+        # a full collection walks every tracked object with the GIL held: after start-up
+        # (rclpy, numpy, the nodes) some 60,000, 14-25 ms in which every realtime loop of
+        # the process stands still; frozen, it walks only what came later
+        gc.freeze()
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
     except (KeyboardInterrupt, ExternalShutdownException):
