@@ -74,13 +74,13 @@ def _limit_rows(problem: Problem, y, scale: float, names) -> tuple[list, list]:
         for name, log_bound, terms in problem.limits:
             if name not in names:
                 continue
-            for m, m_q, m_r in _slots(branch_gradients(terms[index], q, r)):
+            room = log_bound - u
+            for m, m_q, m_r, _ in _slots(branch_gradients(terms[index], q, r)):
                 c_h = (m_q * q_h + m_r * r_h) / m * scale
                 c_w = m_r * r_w / m * scale
-                gradient = [-1.0, 0.0, 0.0, 0.0, 0.0]
-                gradient[1 + 2 * index], gradient[2 + 2 * index] = -c_h, -c_w
-                values.append(log_bound - u - math.log(m))
-                gradients.append(gradient)
+                values.append(room - math.log(m))
+                gradients.append([-1.0, -c_h, -c_w, 0.0, 0.0] if index == 0 else
+                                 [-1.0, 0.0, 0.0, -c_h, -c_w])
     return values, gradients
 
 
@@ -91,12 +91,15 @@ def _slots(found: dict) -> list:
     end of its sign (where an inner extremum leaves the phase it merges with that end), else
     as the largest branch."""
     largest = max(found.values())
-    ends = [found.get(0), found.get(1)]
-    slots = [(end or largest)[:3] for end in ends]
-    for sign in (1.0, -1.0):
-        inner = [b for key, b in found.items() if key >= 2 and b[3] == sign]
-        same = [b for b in ends if b is not None and b[3] == sign]
-        slots.append(max(inner or same or [largest])[:3])
+    ends = (found.get(0), found.get(1))
+    inner = {1.0: None, -1.0: None}  # the largest inner extremum of each sign
+    for key, branch in found.items():
+        if key >= 2 and (inner[branch[3]] is None or branch > inner[branch[3]]):
+            inner[branch[3]] = branch
+    slots = [end or largest for end in ends]
+    for sign, branch in inner.items():
+        same = [end for end in ends if end is not None and end[3] == sign]
+        slots.append(branch or (max(same) if same else largest))
     return slots
 
 
