@@ -10,7 +10,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -73,6 +73,31 @@ class PointTrajectory:
             return 0.0
         return float(peak_abs(self._derivatives[2], np.diff(self.times)))
 
+    @cached_property
+    def extremes(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """(time, position) of the interpolant's least and of its greatest position, exactly:
+        the points and every stationary point inside a segment that might pass them. Computed
+        once, when first asked for (the controller asks on receipt, outside its lock)."""
+        times, positions = self.times, self.positions
+        candidates_t, candidates_p = [times], [positions]
+        if len(times) > 1:
+            widths = np.diff(times)
+            normalised = self.coefficients(0)
+            normalised = normalised * widths[:, None] ** np.arange(normalised.shape[1])
+            # on 0 <= s <= 1 a segment stays within sum |a_k| (k >= 1) of its first point:
+            # only those that might pass the points' range are solved
+            reach = np.abs(normalised[:, 1:]).sum(axis=1)
+            segments = np.flatnonzero((normalised[:, 0] + reach > positions.max()) |
+                                      (normalised[:, 0] - reach < positions.min()))
+            if segments.size:
+                local, values = _stationary(normalised[segments])
+                candidates_t.append((local * widths[segments, None] +
+                                     times[segments, None]).ravel())
+                candidates_p.append(values.ravel())
+        t, p = np.concatenate(candidates_t), np.concatenate(candidates_p)
+        least, greatest = int(np.argmin(p)), int(np.argmax(p))
+        return (float(t[least]), float(p[least])), (float(t[greatest]), float(p[greatest]))
+
     def state_at(self, t: float) -> tuple[float, float, float]:
         """sample() at one time, in pure Python: position, velocity, acceleration."""
         times, coeffs = self._scalar
@@ -124,6 +149,33 @@ def _peaks_by_rows(coeffs: np.ndarray, widths: np.ndarray) -> list[float]:
             level = max(level, peak_of(normalised[row, piece].tolist()))
         peaks.append(level)
     return peaks
+
+
+def _stationary(normalised: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(s, positions) at the roots of each segment's velocity, per segment (rows), from
+    ascending coefficients in the normalised time s = tau / width (0 <= s <= 1).
+
+    The roots are the eigenvalues of the velocity's companion matrix, all segments at once
+    (20,000 segments in ~80 ms). Every root's real part clipped to [0, 1] is taken: each is
+    a point on the path, so an extra candidate costs nothing and a root perturbed off the
+    real axis is not missed.
+    """
+    degree = normalised.shape[1] - 2  # of the velocity
+    velocity = normalised[:, 1:] * np.arange(1, degree + 2)
+    scale = np.abs(velocity).max(axis=1)
+    # a vanishing leading coefficient sends one root to infinity, where it is clipped; a
+    # segment that does not move at all has every root at 0
+    leading = velocity[:, -1]
+    tiny = np.abs(leading) <= 1e-12 * scale
+    leading = np.where(tiny, np.where(scale > 0.0, 1e-12 * scale, 1.0), leading)
+    companion = np.zeros((len(normalised), degree, degree))
+    companion[:, 1:, :-1] = np.eye(degree - 1)
+    companion[:, :, -1] = -velocity[:, :-1] / leading[:, None]
+    roots = np.clip(np.linalg.eigvals(companion).real, 0.0, 1.0)
+    values = np.zeros(roots.shape)
+    for k in range(normalised.shape[1] - 1, -1, -1):
+        values = values * roots + normalised[:, k][:, None]
+    return roots, values
 
 
 @lru_cache(maxsize=None)

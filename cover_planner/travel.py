@@ -1,6 +1,6 @@
 """The cover's travel, and the checks a trajectory passes before it moves anything.
 
-Pure numpy, used by the controller's law (control.py) and by the planner. The travel is
+Used by the controller's law (control.py) and by the planner. The travel is
 checked on the interpolant the controller follows (the quintic Hermite between points,
 trajectory.py) at its true extrema, not at samples: a feasible-looking trajectory between
 two points inside the travel can still swing out of it between them.
@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-
-import numpy as np
 
 from cover_planner.codes import Reason
 from cover_planner.codes import Refused as Refusal
@@ -70,52 +68,10 @@ class Travel:
 
 
 def farthest(points: PointTrajectory, centre: float) -> tuple[float, float]:
-    """(time, position) of the interpolant's position farthest from centre, exactly: the
-    candidates are the points and every stationary point inside a segment."""
-    times, positions = points.times, points.positions
-    candidates_t, candidates_p = [times], [positions]
-    if len(times) > 1:
-        widths = np.diff(times)
-        normalised = points.coefficients(0)
-        normalised = normalised * widths[:, None] ** np.arange(normalised.shape[1])
-        # on 0 <= s <= 1 a segment stays within sum |a_k| (k >= 1) of its first point:
-        # only those that might reach farther than the farthest point are solved
-        reach = np.abs(normalised[:, 0] - centre) + np.abs(normalised[:, 1:]).sum(axis=1)
-        segments = np.flatnonzero(reach > np.abs(positions - centre).max())
-        if segments.size:
-            local, values = _stationary(normalised[segments])
-            candidates_t.append((local * widths[segments, None] + times[segments, None]).ravel())
-            candidates_p.append(values.ravel())
-    t, p = np.concatenate(candidates_t), np.concatenate(candidates_p)
-    index = int(np.argmax(np.abs(p - centre)))
-    return float(t[index]), float(p[index])
-
-
-def _stationary(normalised: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(s, positions) at the roots of each segment's velocity, per segment (rows), from
-    ascending coefficients in the normalised time s = tau / width (0 <= s <= 1).
-
-    The roots are the eigenvalues of the velocity's companion matrix, all segments at once
-    (20,000 segments in ~80 ms). Every root's real part clipped to [0, 1] is taken: each is
-    a point on the path, so an extra candidate costs nothing and a root perturbed off the
-    real axis is not missed.
-    """
-    degree = normalised.shape[1] - 2  # of the velocity
-    velocity = normalised[:, 1:] * np.arange(1, degree + 2)
-    scale = np.abs(velocity).max(axis=1)
-    # a vanishing leading coefficient sends one root to infinity, where it is clipped; a
-    # segment that does not move at all has every root at 0
-    leading = velocity[:, -1]
-    tiny = np.abs(leading) <= 1e-12 * scale
-    leading = np.where(tiny, np.where(scale > 0.0, 1e-12 * scale, 1.0), leading)
-    companion = np.zeros((len(normalised), degree, degree))
-    companion[:, 1:, :-1] = np.eye(degree - 1)
-    companion[:, :, -1] = -velocity[:, :-1] / leading[:, None]
-    roots = np.clip(np.linalg.eigvals(companion).real, 0.0, 1.0)
-    values = np.zeros(roots.shape)
-    for k in range(normalised.shape[1] - 1, -1, -1):
-        values = values * roots + normalised[:, k][:, None]
-    return roots, values
+    """(time, position) of the interpolant's position farthest from centre, exactly: its
+    least or its greatest (PointTrajectory.extremes)."""
+    least, greatest = points.extremes
+    return greatest if abs(greatest[1] - centre) >= abs(least[1] - centre) else least
 
 
 def check_timing(duration: float, start: int, now: int, period: float) -> None:

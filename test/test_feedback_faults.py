@@ -1,8 +1,10 @@
 """Feedback that stops, arrives late, goes backwards, jumps or turns NaN: the controller
 notices, never commands NaN, and aborts to 0 V where it cannot go on safely."""
 import math
+import threading
 import time
 from collections import deque
+from functools import cached_property
 
 import pytest
 import rclpy
@@ -17,7 +19,7 @@ from trajectory_msgs.msg import JointTrajectory
 from cover_planner.ros import messages
 from cover_planner.ros.controller_node import Controller
 from cover_planner.plan import PlanRequest, plan
-from cover_planner.trajectory import profile_points
+from cover_planner.trajectory import PointTrajectory, profile_points
 from cover_planner.motor import MotorParameters
 from cover_planner.plant import Plant
 
@@ -159,3 +161,40 @@ def test_the_latched_status_ends_with_the_abort_when_the_executor_was_preempted(
     states = [values['state'] for values, _ in drive.statuses]
     assert 'aborted' in states, drive.statuses
     assert states[-1] == 'aborted', states
+
+
+class OwnedLock:
+    """A lock that knows which thread holds it."""
+
+    def __init__(self):
+        self._lock, self.owner = threading.Lock(), None
+
+    def __enter__(self):
+        self._lock.acquire()
+        self.owner = threading.get_ident()
+
+    def __exit__(self, *exc):
+        self.owner = None
+        self._lock.release()
+
+
+def test_a_trajectorys_travel_extremes_are_found_outside_the_controllers_lock(monkeypatch):
+    """The interpolant's extremes that the travel check needs (100,000 points: 32 ms) are
+    found on receipt, before the lock the control period takes every period: a long
+    trajectory never holds the period up."""
+    locks, inside = [], []
+    found = PointTrajectory.extremes.func
+
+    def recorded(points):
+        inside.append(locks[0].owner == threading.get_ident())
+        return found(points)
+    extremes = cached_property(recorded)
+    extremes.__set_name__(PointTrajectory, 'extremes')
+    monkeypatch.setattr(PointTrajectory, 'extremes', extremes)
+
+    def owned(controller):
+        controller._lock = OwnedLock()
+        locks.append(controller._lock)
+    drive = run_move('none', math.inf, DOMAIN + 2, held=owned)
+    assert [values['state'] for values, _ in drive.statuses][-1] == 'succeeded'
+    assert inside == [False]

@@ -142,3 +142,9 @@ def test_the_farthest_position_is_the_interpolants_not_a_samples(rows):
     # never below what the samples show, and a point the path really passes through
     assert abs(position - centre) >= sampled - 1e-9 * max(1.0, sampled)
     assert position == pytest.approx(float(points.evaluate(t)), rel=1e-9, abs=1e-9)
+    # and the least and greatest positions: points on the path, beyond every sample
+    least, greatest = points.extremes
+    assert least[1] <= dense.min() + 1e-9 * max(1.0, abs(dense.min()))
+    assert greatest[1] >= dense.max() - 1e-9 * max(1.0, abs(dense.max()))
+    for t, position in (least, greatest):
+        assert position == pytest.approx(float(points.evaluate(t)), rel=1e-9, abs=1e-9)

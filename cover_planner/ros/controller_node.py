@@ -206,6 +206,8 @@ class Controller(Node):
         try:
             # outside the lock: 20,000 points took 0.35 s, which held the control period up
             points, problem = messages.from_message(message, self.settings['joint_name']), ''
+            # and the extremes the travel check needs (100,000 points: 32 ms), found once
+            points.extremes
         except ValueError as error:
             points, problem = None, str(error)
         with self._lock:
