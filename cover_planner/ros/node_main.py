@@ -107,7 +107,7 @@ def run(node_class, args=None, *more_classes) -> None:
             nodes.append(_start(make))
             executor.add_node(nodes[-1])
         # a full collection walks every tracked object with the GIL held: after start-up
-        # (rclpy, numpy, the nodes) some 60,000, 14-25 ms in which every realtime loop of
+        # (rclpy, numpy, the nodes) 37,000-65,000, 14-30 ms in which every realtime loop of
         # the process stands still; frozen, it walks only what came later
         gc.freeze()
         while not stop.is_set() and rclpy.ok():
