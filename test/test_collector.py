@@ -1,6 +1,6 @@
 """A node process hands its start-up's objects to no garbage collection: a full collection
 walks every tracked object with the GIL held, and after start-up (rclpy, numpy, the nodes)
-there are tens of thousands, a stall of 14-25 ms of every realtime loop in the process."""
+there are 37,000-65,000, a stall of 14-30 ms of every realtime loop in the process."""
 import subprocess
 import sys
 import textwrap
