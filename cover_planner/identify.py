@@ -44,14 +44,19 @@ FOURTH_ORDER = np.array([-1.0, 16.0, -30.0, 16.0, -1.0]) / 12.0
 GRID_STEP = 0.0025
 GRID_DAMPING = (0.005, 0.02, 0.08)
 LOWEST_HZ = 1.0
-#: the free decay alone decides wn and zeta when it gives zeta to this relative sigma, or
-#: wn to FREE_FREQUENCY_TRUST: the joint fit carries the position noise that theta'' brings
-#: into its forced response (errors in variables), and for heavily damped 76-78 Hz modes
-#: it was 1.1 % high or 2.3 % low in wn and 22 % high in zeta where the free decay, its
-#: zeta uncertain by just over 5 %, gave wn within 0.25 % and zeta within 8 %; over 300
-#: random draws and those three, the worst errors fell from 2.3 % / 22 % to 0.63 % / 12 %
-FREE_DECAY_TRUST = 0.05
+#: the free decay alone decides wn and zeta when it gives zeta to this relative sigma (half
+#: the 20 % the identification is held to), or wn to FREE_FREQUENCY_TRUST: the joint fit
+#: carries the position noise that theta'' brings into its forced response (errors in
+#: variables), which biased zeta by up to 48 % over 300 random draws and 60 % for heavily
+#: damped 65-80 Hz modes with a short lever; the free decay has none of it
+FREE_DECAY_TRUST = 0.1
 FREE_FREQUENCY_TRUST = 0.005
+#: the free decay is fitted from this fraction of the move's duration past its last sample
+#: away from rest (at least FREE_MIN_OFFSET samples), with the forced response to the
+#: theta'' left after that: nearer the end, theta'' is still tens of rad/s^2 (over 30 draws
+#: of those modes zeta was up to 54 % off from 0 samples on, 9.5 % from 3, 5.8 % from 4)
+FREE_OFFSET = 0.025
+FREE_MIN_OFFSET = 4
 
 
 class IdentificationError(ValueError):
@@ -236,9 +241,11 @@ class _Model:
     clean free-decay fit for wn and zeta, and the move's forced response fixes L.
     """
 
-    def __init__(self, record: Record, acceleration: np.ndarray, rest_from: int) -> None:
+    def __init__(self, record: Record, acceleration: np.ndarray, rest_from: int,
+                 free_from: int) -> None:
         self.record, self.acceleration, self.rest_from = record, acceleration, rest_from
         self.after = record.time[rest_from:] - record.time[rest_from]
+        self.free_rows = slice(free_from, None)
 
     def basis(self, natural: float, damping: float) -> np.ndarray:
         """Columns y, 1, the free vibration after the move (2) and before it (2): a record
@@ -252,13 +259,24 @@ class _Model:
         columns[k:, 4:6] = 0.0  # after the move, columns 2-3 carry all free vibration
         return columns
 
-    def residuals(self, natural: float, damping: float, rows: slice = slice(None)
+    def free_basis(self, natural: float, damping: float) -> np.ndarray:
+        """Columns for the free decay's rows: the response to the theta'' left in them (from
+        rest at their start), 1 and the vibration from their start (2)."""
+        k = self.free_rows.start
+        columns = np.empty((self.record.time.size - k, 4))
+        columns[:, 0] = unit_response(self.acceleration[k:], self.record.period, natural,
+                                      damping)
+        columns[:, 1] = 1.0
+        columns[:, 2:4] = _free(self.record.time[k:] - self.record.time[k], natural, damping)
+        return columns
+
+    def residuals(self, natural: float, damping: float, free: bool = False
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Residuals of the least-squares linear coefficients (L, c, a, b) over rows, the
-        coefficients and their covariance up to the residual variance."""
-        basis = self.basis(natural, damping)[rows]
-        if rows.start:  # after the move: c, a, b only
-            basis = basis[:, 1:4]
+        """Residuals of the least-squares linear coefficients (L, c, a, b) over the whole
+        record, or over the free decay's rows, the coefficients and their covariance up to
+        the residual variance."""
+        basis = (self.free_basis if free else self.basis)(natural, damping)
+        rows = self.free_rows if free else slice(None)
         coefficients = np.linalg.lstsq(basis, self.record.deflection[rows], rcond=None)[0]
         return (basis @ coefficients - self.record.deflection[rows], coefficients,
                 np.linalg.pinv(basis.T @ basis))
@@ -267,16 +285,17 @@ class _Model:
         return float(np.sum(self.residuals(natural, damping)[0] ** 2))
 
 
-def _polish(model: _Model, natural: float, damping: float, rows: slice
+def _polish(model: _Model, natural: float, damping: float, free: bool = False
             ) -> tuple[np.ndarray, np.ndarray, float]:
     """(wn, zeta), their standard deviations and the residual variance, by nonlinear least
-    squares over rows with the linear coefficients projected out."""
+    squares over the record (or the free decay) with the linear coefficients projected out."""
+    rows = model.free_rows if free else slice(None)
     spread = max(float(np.std(model.record.deflection[rows])), 1e-15)
-    fit = least_squares(lambda p: model.residuals(p[0], p[1], rows)[0] / spread,
+    fit = least_squares(lambda p: model.residuals(p[0], p[1], free)[0] / spread,
                         [natural, damping], bounds=([0.0, 0.0], [np.inf, 0.999]),
                         x_scale=[natural, max(damping, 1e-3)], method='trf')
     count = fit.fun.size
-    variance = 2.0 * fit.cost / max(count - 2 - (3 if rows.start else 6), 1)
+    variance = 2.0 * fit.cost / max(count - 2 - (4 if free else 6), 1)
     std = np.sqrt(np.abs(np.diag(np.linalg.pinv(fit.jac.T @ fit.jac) * variance)))
     return fit.x, std, variance * spread ** 2
 
@@ -290,6 +309,13 @@ def _grid_start(model: _Model) -> tuple[float, float]:
                key=lambda p: model.ssr(*p))
 
 
+def _free_decides(free: np.ndarray, free_std: np.ndarray) -> bool:
+    """Whether the free decay, which the position noise in theta'' does not reach, is clear
+    enough to give (wn, zeta); where it is faint (a vibration-free move), the joint fit does."""
+    return bool(free_std[1] < FREE_DECAY_TRUST * free[1]
+                or free_std[0] < FREE_FREQUENCY_TRUST * free[0])
+
+
 def identify(record: Record) -> Identification:
     """Fit frequency, damping and lever (and a deflection offset) to the whole record."""
     first, last = motion_span(record)
@@ -297,18 +323,17 @@ def identify(record: Record) -> Identification:
     if motion_start < MIN_REST_S:
         raise IdentificationError('the record starts during the motion: joint_states must '
                                   'begin at rest before the move')
-    free = record.time[-1] - motion_end
-    if free < MIN_FREE_S:
-        raise IdentificationError(f'too short a record after the move: {free:.3f} s of '
+    after = record.time[-1] - motion_end
+    if after < MIN_FREE_S:
+        raise IdentificationError(f'too short a record after the move: {after:.3f} s of '
                                   f'free vibration, at least {MIN_FREE_S} s needed')
-    model = _Model(record, *excitation(record, first, last))
+    free_from = last + max(FREE_MIN_OFFSET, int(FREE_OFFSET * (last - first)))
+    model = _Model(record, *excitation(record, first, last), free_from)
     start = _grid_start(model)
-    # the free decay alone is free of the position noise that theta'' carries into the
-    # forced response; where it is too faint to say (a vibration-free move), fit both
-    (natural, damping), std, _ = _polish(model, *start, slice(None))
-    free, free_std, _ = _polish(model, natural, damping, slice(model.rest_from, None))
-    if free_std[1] < FREE_DECAY_TRUST * free[1] or free_std[0] < FREE_FREQUENCY_TRUST * free[0]:
-        (natural, damping), std = free, free_std
+    joint, std, _ = _polish(model, *start)
+    free, free_std, _ = _polish(model, *joint, free=True)
+    (natural, damping), std = (free, free_std) if _free_decides(free, free_std) \
+        else (joint, std)
     misfit, (lever, offset, *_), covariance = model.residuals(natural, damping)
     variance = float(misfit @ misfit) / max(misfit.size - 8, 1)
     if lever <= 0.0:

@@ -7,7 +7,7 @@ import pytest
 
 from cover_planner.identify import IdentificationError, Record, identify, moves, one_move, \
     resample
-from synthetic_move import PERIOD, draw_mode, move
+from cover_sim.synthetic_move import PERIOD, draw_mode, move
 
 # exhaustive searches of the pure core: `-m "not ros and not slow"` leaves them out
 pytestmark = pytest.mark.slow
@@ -38,12 +38,14 @@ def test_random_modes_with_noise_within_issue_bounds(draw):
     assert_within_issue_bounds(secrets.randbits(32))
 
 
-@pytest.mark.parametrize('seed', [98, 158908314, 188451157])
+@pytest.mark.parametrize('seed', [98, 158908314, 188451157, 1105696238])
 def test_heavily_damped_high_modes_with_a_short_lever(seed):
     """76.06 Hz, zeta 0.064, L 0.129; 78.03 Hz, zeta 0.075, L 0.152; 77.16 Hz, zeta 0.075,
     L 0.161 (drawn in CI runs of test_record): the joint fit's frequency was 1.15 % and
     1.08 % high and 2.3 % low, its damping 22 % high in the third (theta'' noise in its
-    forced response); the free decay gives both, its damping uncertain by just over 5 %."""
+    forced response); the free decay gives both, its damping uncertain by just over 5 %.
+    72.40 Hz, zeta 0.076, L 0.104 (drawn in CI): the joint fit's damping was 38 % high, 3.2
+    sigmas of the free decay's (then from 20 samples later), whose sigma was 7 %."""
     assert_within_issue_bounds(seed)
 
 

@@ -13,7 +13,7 @@ import pytest
 
 from cover_sim.closed_loop import RESIDUAL_WINDOW, ClosedLoop
 from cover_sim.demo import record
-from synthetic_move import draw_mode
+from cover_sim.synthetic_move import draw_mode
 from test_identify import POSITION_NOISE
 
 DOMAIN = 137

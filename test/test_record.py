@@ -30,7 +30,7 @@ from std_msgs.msg import Float64, Header
 
 from cover_planner.ros import messages
 from cover_planner.trajectory import PointTrajectory
-from synthetic_move import draw_mode, move
+from cover_sim.synthetic_move import draw_mode, move
 from test_identify import DEFLECTION_NOISE, POSITION_NOISE
 
 DOMAIN = 132
