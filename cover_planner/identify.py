@@ -286,9 +286,9 @@ class _Model:
 
 
 def _polish(model: _Model, natural: float, damping: float, free: bool = False
-            ) -> tuple[np.ndarray, np.ndarray, float]:
-    """(wn, zeta), their standard deviations and the residual variance, by nonlinear least
-    squares over the record (or the free decay) with the linear coefficients projected out."""
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """(wn, zeta) and their covariance, by nonlinear least squares over the record (or the
+    free decay) with the linear coefficients projected out."""
     rows = model.free_rows if free else slice(None)
     spread = max(float(np.std(model.record.deflection[rows])), 1e-15)
     fit = least_squares(lambda p: model.residuals(p[0], p[1], free)[0] / spread,
@@ -296,8 +296,19 @@ def _polish(model: _Model, natural: float, damping: float, free: bool = False
                         x_scale=[natural, max(damping, 1e-3)], method='trf')
     count = fit.fun.size
     variance = 2.0 * fit.cost / max(count - 2 - (4 if free else 6), 1)
-    std = np.sqrt(np.abs(np.diag(np.linalg.pinv(fit.jac.T @ fit.jac) * variance)))
-    return fit.x, std, variance * spread ** 2
+    return fit.x, np.linalg.pinv(fit.jac.T @ fit.jac) * variance
+
+
+def _lever_slope(model: _Model, natural: float, damping: float) -> np.ndarray:
+    """d L / d (wn, zeta) by central differences: L's share of their uncertainty."""
+    slope = np.empty(2)
+    for k, step in enumerate((1e-6 * natural, 1e-6 * max(damping, 1e-3))):
+        shift = np.array([natural, damping])
+        shift[k] += step
+        above = model.residuals(*shift)[1][0]
+        shift[k] -= 2.0 * step
+        slope[k] = (above - model.residuals(*shift)[1][0]) / (2.0 * step)
+    return slope
 
 
 def _grid_start(model: _Model) -> tuple[float, float]:
@@ -309,11 +320,15 @@ def _grid_start(model: _Model) -> tuple[float, float]:
                key=lambda p: model.ssr(*p))
 
 
-def _free_decides(free: np.ndarray, free_std: np.ndarray) -> bool:
-    """Whether the free decay, which the position noise in theta'' does not reach, is clear
-    enough to give (wn, zeta); where it is faint (a vibration-free move), the joint fit does."""
-    return bool(free_std[1] < FREE_DECAY_TRUST * free[1]
-                or free_std[0] < FREE_FREQUENCY_TRUST * free[0])
+def _mode_estimate(model: _Model) -> tuple[np.ndarray, np.ndarray]:
+    """(wn, zeta) and their covariance: from the free decay, which the position noise in
+    theta'' does not reach, where it is clear; else (a vibration-free move) the joint fit."""
+    joint, covariance = _polish(model, *_grid_start(model))
+    free, free_covariance = _polish(model, *joint, free=True)
+    free_std = np.sqrt(np.abs(np.diag(free_covariance)))
+    if free_std[1] < FREE_DECAY_TRUST * free[1] or free_std[0] < FREE_FREQUENCY_TRUST * free[0]:
+        return free, free_covariance
+    return joint, covariance
 
 
 def identify(record: Record) -> Identification:
@@ -329,17 +344,16 @@ def identify(record: Record) -> Identification:
                                   f'free vibration, at least {MIN_FREE_S} s needed')
     free_from = last + max(FREE_MIN_OFFSET, int(FREE_OFFSET * (last - first)))
     model = _Model(record, *excitation(record, first, last), free_from)
-    start = _grid_start(model)
-    joint, std, _ = _polish(model, *start)
-    free, free_std, _ = _polish(model, *joint, free=True)
-    (natural, damping), std = (free, free_std) if _free_decides(free, free_std) \
-        else (joint, std)
-    misfit, (lever, offset, *_), covariance = model.residuals(natural, damping)
+    (natural, damping), covariance = _mode_estimate(model)
+    std = np.sqrt(np.abs(np.diag(covariance)))
+    misfit, (lever, offset, *_), linear = model.residuals(natural, damping)
     variance = float(misfit @ misfit) / max(misfit.size - 8, 1)
+    slope = _lever_slope(model, natural, damping)
+    lever_variance = linear[0, 0] * variance + float(slope @ covariance @ slope)
     if lever <= 0.0:
         raise IdentificationError('the deflection does not follow the hub: the fitted lever '
                                   f'is {lever:.3g} m; check the sign of cover/tip_deflection')
     return Identification(Mode(natural / (2.0 * math.pi), damping, lever),
                           std[0] / (2.0 * math.pi), std[1],
-                          math.sqrt(covariance[0, 0] * variance), offset, math.sqrt(variance),
+                          math.sqrt(lever_variance), offset, math.sqrt(variance),
                           motion_start, motion_end, record, misfit + record.deflection)

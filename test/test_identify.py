@@ -49,6 +49,18 @@ def test_heavily_damped_high_modes_with_a_short_lever(seed):
     assert_within_issue_bounds(seed)
 
 
+@pytest.mark.parametrize('seed', [98, 158908314, 188451157, 1105696238])
+def test_the_levers_uncertainty_covers_its_error_on_heavily_damped_high_modes(seed):
+    """The lever's sigma carries the share of the frequency's and damping's uncertainty; on
+    its own linear fit the errors were 3.7-14.5 of it in these draws (78.03 Hz: 0.084 % for
+    an error of 1.2 %)."""
+    rng = np.random.default_rng(seed)
+    truth = draw_mode(rng)
+    estimate = identify(Record(*move(*truth, rng, POSITION_NOISE, DEFLECTION_NOISE)))
+    error = abs(estimate.mode.lever - truth[2])
+    assert error <= 3.0 * estimate.lever_std, (seed, truth, estimate.mode, estimate.lever_std)
+
+
 def test_noise_free_record_gives_the_mode_to_the_oracle_precision():
     # a second-difference theta'' would be (wn T)^2 / 12 = 1.2 % off in the lever here; the
     # fourth-order one leaves only the jerk steps at the phase boundaries
