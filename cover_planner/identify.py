@@ -59,6 +59,12 @@ FREE_OFFSET = 0.025
 FREE_MIN_OFFSET = 4
 
 
+#: where wn and zeta came from (Identification.fit): the free decay after the move alone, or
+#: the whole record where that is too faint (a vibration-free move), with the bias that the
+#: position noise in theta'' brings (doc/recording.md, Measured accuracy)
+FREE_DECAY, WHOLE_RECORD = 'free_decay', 'whole_record'
+
+
 class IdentificationError(ValueError):
     """The record cannot give the mode; the message says what is missing."""
 
@@ -90,6 +96,7 @@ class Identification:
     motion_end: float
     record: Record
     fitted: np.ndarray
+    fit: str  # FREE_DECAY or WHOLE_RECORD
 
     def as_json(self) -> dict:
         return {'mode_frequency_hz': self.mode.frequency, 'mode_damping': self.mode.damping,
@@ -98,7 +105,7 @@ class Identification:
                 'mode_damping_std': self.damping_std, 'mode_lever_std_m': self.lever_std,
                 'deflection_offset_m': self.offset, 'residual_rms_m': self.residual_rms,
                 'motion_start_s': self.motion_start, 'motion_end_s': self.motion_end,
-                'samples': int(self.record.time.size)}
+                'samples': int(self.record.time.size), 'mode_fit': self.fit}
 
     def yaml_items(self) -> str:
         """The parameter file's mode entries (the planner and the sim take them)."""
@@ -320,15 +327,16 @@ def _grid_start(model: _Model) -> tuple[float, float]:
                key=lambda p: model.ssr(*p))
 
 
-def _mode_estimate(model: _Model) -> tuple[np.ndarray, np.ndarray]:
-    """(wn, zeta) and their covariance: from the free decay, which the position noise in
-    theta'' does not reach, where it is clear; else (a vibration-free move) the joint fit."""
+def _mode_estimate(model: _Model) -> tuple[np.ndarray, np.ndarray, str]:
+    """(wn, zeta), their covariance and where they came from: the free decay, which the
+    position noise in theta'' does not reach, where it is clear; else (a vibration-free move)
+    the joint fit of the whole record."""
     joint, covariance = _polish(model, *_grid_start(model))
     free, free_covariance = _polish(model, *joint, free=True)
     free_std = np.sqrt(np.abs(np.diag(free_covariance)))
     if free_std[1] < FREE_DECAY_TRUST * free[1] or free_std[0] < FREE_FREQUENCY_TRUST * free[0]:
-        return free, free_covariance
-    return joint, covariance
+        return free, free_covariance, FREE_DECAY
+    return joint, covariance, WHOLE_RECORD
 
 
 def identify(record: Record) -> Identification:
@@ -344,7 +352,7 @@ def identify(record: Record) -> Identification:
                                   f'free vibration, at least {MIN_FREE_S} s needed')
     free_from = last + max(FREE_MIN_OFFSET, int(FREE_OFFSET * (last - first)))
     model = _Model(record, *excitation(record, first, last), free_from)
-    (natural, damping), covariance = _mode_estimate(model)
+    (natural, damping), covariance, fit = _mode_estimate(model)
     std = np.sqrt(np.abs(np.diag(covariance)))
     misfit, (lever, offset, *_), linear = model.residuals(natural, damping)
     variance = float(misfit @ misfit) / max(misfit.size - 8, 1)
@@ -356,4 +364,4 @@ def identify(record: Record) -> Identification:
     return Identification(Mode(natural / (2.0 * math.pi), damping, lever),
                           std[0] / (2.0 * math.pi), std[1],
                           math.sqrt(lever_variance), offset, math.sqrt(variance),
-                          motion_start, motion_end, record, misfit + record.deflection)
+                          motion_start, motion_end, record, misfit + record.deflection, fit)

@@ -21,8 +21,8 @@ from typing import Optional, Sequence
 import numpy as np
 
 from cover_planner.bag import BagError, read_topics
-from cover_planner.identify import Identification, IdentificationError, identify, one_move, \
-    resample
+from cover_planner.identify import WHOLE_RECORD, Identification, IdentificationError, \
+    identify, one_move, resample
 from cover_planner.identify_motor import COMMAND_TIMEOUT, MAX_VOLTAGE, MotorIdentification, \
     MotorRecord, identify_motor, receipt_instants
 
@@ -129,6 +129,11 @@ def print_mode(folder: Path, move: int, result: Identification) -> None:
     print(f'mode_damping    {m.damping:12.5f}     +- {result.damping_std:.2g}')
     print(f'mode_lever      {m.lever:12.5f} m   +- {result.lever_std:.2g}')
     print(f'fit residual    {result.residual_rms * 1e6:12.3f} um rms')
+    if result.fit == WHOLE_RECORD:
+        print("note: from the whole record: the vibration after the move is too faint to fit "
+              "alone, and the move's theta'' carries the position noise (a 61 Hz mode came out "
+              "6 % off in frequency, 39 % in damping); identify from a move planned without a "
+              "mode")
 
 
 def print_motor(folder: Path, result: MotorIdentification, max_voltage: float) -> None:

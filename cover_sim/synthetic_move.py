@@ -8,7 +8,7 @@ import numpy as np
 from scipy import signal
 
 from cover_planner.plan import PlanRequest, plan
-from cover_planner.trajectory import profile_points
+from cover_planner.vibration import Mode
 
 PERIOD = 1e-3
 REST_BEFORE = 0.05
@@ -23,11 +23,13 @@ def draw_mode(rng) -> tuple[float, float, float]:
 
 
 def move(frequency, damping, lever, rng, position_noise=0.0, deflection_noise=0.0,
-         after=0.6, angle=math.radians(120.0), duration=0.2):
+         after=0.6, angle=math.radians(120.0), duration=0.2, aware=False):
     """Sample times (s), measured hub angle (rad) and tip deflection (m) of a rest-to-rest move
-    starting at REST_BEFORE and recorded until `after` s past its end."""
-    points = profile_points(plan(PlanRequest(0.0, angle, duration)).profile)
-    t = np.arange(0.0, REST_BEFORE + duration + after, PERIOD)
+    starting at REST_BEFORE and recorded until `after` s past its end; planned rigid, or for
+    the mode (aware: it leaves no vibration)."""
+    mode = Mode(frequency, damping, lever) if aware else None
+    points = plan(PlanRequest(0.0, angle, duration, mode=mode)).points()
+    t = np.arange(0.0, REST_BEFORE + points.duration + after, PERIOD)
     fine = np.arange(0.0, t[-1] + PERIOD / 2, PERIOD / FINE)
     theta, _, acceleration = points.sample(fine - REST_BEFORE)
     natural = 2.0 * math.pi * frequency

@@ -5,8 +5,8 @@ import secrets
 import numpy as np
 import pytest
 
-from cover_planner.identify import IdentificationError, Record, identify, moves, one_move, \
-    resample
+from cover_planner.identify import FREE_DECAY, WHOLE_RECORD, IdentificationError, Record, \
+    identify, moves, one_move, resample
 from cover_sim.synthetic_move import PERIOD, draw_mode, move
 
 # exhaustive searches of the pure core: `-m "not ros and not slow"` leaves them out
@@ -96,6 +96,22 @@ def test_resample_fills_a_gap_and_keeps_the_mode():
     assert record.time.size == t.size
     assert np.allclose(np.diff(record.time), PERIOD)
     assert abs(identify(record).mode.frequency / 25.0 - 1.0) < 1e-3
+
+
+@pytest.mark.parametrize('truth', [(30.0, 0.02, 0.3), (61.0, 0.01, 0.25)])
+def test_a_vibration_free_move_is_fitted_whole_and_says_so(truth):
+    """A move planned for the mode leaves no free decay to fit alone, and the result says
+    that its mode came from the whole record, which carries the position noise in theta''
+    (here 0.31 % and 6.1 % off in frequency, 1.1 % and 39 % in damping); a rigid move of the
+    same cover is fitted on its free decay, within the bounds."""
+    rng = np.random.default_rng(11)
+    quiet = identify(Record(*move(*truth, rng, POSITION_NOISE, DEFLECTION_NOISE, aware=True)))
+    ringing = identify(Record(*move(*truth, rng, POSITION_NOISE, DEFLECTION_NOISE)))
+    assert (quiet.fit, ringing.fit) == (WHOLE_RECORD, FREE_DECAY)
+    assert (quiet.as_json()['mode_fit'], ringing.as_json()['mode_fit']) == \
+        ('whole_record', 'free_decay')
+    f, z, lever = relative_errors(ringing, *truth)
+    assert abs(f) <= 0.01 and abs(z) <= 0.20 and abs(lever) <= 0.05, ringing.mode
 
 
 def test_json_and_yaml_carry_the_estimate_in_si():

@@ -372,6 +372,19 @@ def test_a_ros2_bag_record_folder_is_identified(tmp_path):
     assert abs(found['mode_lever_m'] / mode[2] - 1) <= 0.05, detail
 
 
+def test_a_vibration_free_move_is_said_to_be_fitted_on_the_whole_record(tmp_path):
+    t, theta, q = move(30.0, 0.02, 0.3, np.random.default_rng(8), POSITION_NOISE,
+                       DEFLECTION_NOISE, aware=True)
+    folder = ros2_bag(tmp_path / 'quiet', t, theta, q)
+    table = identify_bag(folder)
+    assert table.returncode == 0, table.stderr
+    assert 'from the whole record' in table.stdout and 'without a mode' in table.stdout
+    assert json.loads(identify_bag(folder, '--json').stdout)['mode_fit'] == 'whole_record'
+    ringing = ros2_bag(tmp_path / 'ringing', *move(30.0, 0.02, 0.3, np.random.default_rng(8),
+                                                   POSITION_NOISE, DEFLECTION_NOISE))
+    assert 'whole record' not in identify_bag(ringing).stdout
+
+
 @pytest.mark.parametrize('case, words', [
     ('no tip', 'no tip deflection'),
     ('no motion', 'no motion'),
