@@ -13,6 +13,12 @@ from cover_planner.vibration import Mode
 PERIOD = 1e-3
 REST_BEFORE = 0.05
 FINE = 20  # oracle steps per sample
+#: about a 17-bit encoder's quantisation (4.8e-5 rad steps) and a 1 um deflection sensor
+POSITION_NOISE = 1e-5
+DEFLECTION_NOISE = 1e-6
+#: what identification is held to (doc/recording.md, Measured accuracy): the largest
+#: relative errors of the frequency, the damping and the lever
+BOUNDS = (0.01, 0.20, 0.05)
 
 
 def draw_mode(rng) -> tuple[float, float, float]:

@@ -7,14 +7,11 @@ import pytest
 
 from cover_planner.identify import FREE_DECAY, WHOLE_RECORD, IdentificationError, Record, \
     identify, moves, one_move, resample
-from cover_sim.synthetic_move import PERIOD, draw_mode, move
+from cover_sim.synthetic_move import BOUNDS, DEFLECTION_NOISE, PERIOD, POSITION_NOISE, \
+    draw_mode, move
 
 # exhaustive searches of the pure core: `-m "not ros and not slow"` leaves them out
 pytestmark = pytest.mark.slow
-
-#: about a 17-bit encoder's quantisation (4.8e-5 rad steps) and a 1 um deflection sensor
-POSITION_NOISE = 1e-5
-DEFLECTION_NOISE = 1e-6
 
 
 def relative_errors(estimate, frequency, damping, lever):
@@ -22,15 +19,24 @@ def relative_errors(estimate, frequency, damping, lever):
     return m.frequency / frequency - 1.0, m.damping / damping - 1.0, m.lever / lever - 1.0
 
 
+def assert_within_bounds(found, truth, detail):
+    """found (Hz, zeta, m) within BOUNDS of the truth, each of the three."""
+    for name, value, true, bound in zip(('frequency', 'damping', 'lever'), found, truth, BOUNDS):
+        assert abs(value / true - 1.0) <= bound, f'{name}: {detail}'
+
+
+def json_mode(found: dict) -> tuple[float, float, float]:
+    """(Hz, zeta, m) from cover-identify's --json (Identification.as_json)."""
+    return found['mode_frequency_hz'], found['mode_damping'], found['mode_lever_m']
+
+
 def assert_within_issue_bounds(seed):
     rng = np.random.default_rng(seed)
     truth = draw_mode(rng)
     estimate = identify(Record(*move(*truth, rng, POSITION_NOISE, DEFLECTION_NOISE)))
-    f, z, lever = relative_errors(estimate, *truth)
-    detail = f'seed {seed}, mode {truth}, estimate {estimate.mode}'
-    assert abs(f) <= 0.01, detail
-    assert abs(z) <= 0.20, detail
-    assert abs(lever) <= 0.05, detail
+    m = estimate.mode
+    assert_within_bounds((m.frequency, m.damping, m.lever), truth,
+                         f'seed {seed}, mode {truth}, estimate {m}')
 
 
 @pytest.mark.parametrize('draw', range(12))
@@ -110,8 +116,8 @@ def test_a_vibration_free_move_is_fitted_whole_and_says_so(truth):
     assert (quiet.fit, ringing.fit) == (WHOLE_RECORD, FREE_DECAY)
     assert (quiet.as_json()['mode_fit'], ringing.as_json()['mode_fit']) == \
         ('whole_record', 'free_decay')
-    f, z, lever = relative_errors(ringing, *truth)
-    assert abs(f) <= 0.01 and abs(z) <= 0.20 and abs(lever) <= 0.05, ringing.mode
+    m = ringing.mode
+    assert_within_bounds((m.frequency, m.damping, m.lever), truth, m)
 
 
 def test_json_and_yaml_carry_the_estimate_in_si():

@@ -13,8 +13,8 @@ import pytest
 
 from cover_sim.closed_loop import RESIDUAL_WINDOW, ClosedLoop
 from cover_sim.demo import record
-from cover_sim.synthetic_move import draw_mode
-from test_identify import POSITION_NOISE
+from cover_sim.synthetic_move import POSITION_NOISE, draw_mode
+from test_identify import assert_within_bounds, json_mode
 
 DOMAIN = 137
 BIN = Path(sys.executable).parent
@@ -55,12 +55,10 @@ def identified(tmp_path_factory):
 
 
 def test_the_sims_mode_is_identified_from_its_recording(identified):
-    (frequency, damping, lever), found = identified['truth'], identified['found']
+    found = identified['found']
     detail = f"seed {identified['seed']}, mode {identified['truth']}, found {found}"
     print(detail)
-    assert abs(found['mode_frequency_hz'] / frequency - 1) <= 0.01, detail
-    assert abs(found['mode_damping'] / damping - 1) <= 0.20, detail
-    assert abs(found['mode_lever_m'] / lever - 1) <= 0.05, detail
+    assert_within_bounds(json_mode(found), identified['truth'], detail)
 
 
 def test_planning_for_the_identified_mode_leaves_at_most_5_um(identified):

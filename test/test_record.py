@@ -30,8 +30,8 @@ from std_msgs.msg import Float64, Header
 
 from cover_planner.ros import messages
 from cover_planner.trajectory import PointTrajectory
-from cover_sim.synthetic_move import draw_mode, move
-from test_identify import DEFLECTION_NOISE, POSITION_NOISE
+from cover_sim.synthetic_move import DEFLECTION_NOISE, POSITION_NOISE, draw_mode, move
+from test_identify import assert_within_bounds, json_mode
 
 DOMAIN = 132
 BIN = Path(sys.executable).parent
@@ -210,11 +210,8 @@ def test_identify_finds_the_recorded_mode(recording, tmp_path):
                               '--plot', str(plot)], capture_output=True, text=True, timeout=120)
     assert process.returncode == 0, process.stderr
     found = json.loads(process.stdout)
-    frequency, damping, lever = recording['mode']
     detail = f"seed {recording['seed']}, mode {recording['mode']}, found {found}"
-    assert abs(found['mode_frequency_hz'] / frequency - 1) <= 0.01, detail
-    assert abs(found['mode_damping'] / damping - 1) <= 0.20, detail
-    assert abs(found['mode_lever_m'] / lever - 1) <= 0.05, detail
+    assert_within_bounds(json_mode(found), recording['mode'], detail)
     assert plot.stat().st_size > 10_000
     table = subprocess.run([str(BIN / 'cover-identify'), str(recording['folder'])],
                            capture_output=True, text=True, timeout=120).stdout
@@ -366,10 +363,7 @@ def test_a_ros2_bag_record_folder_is_identified(tmp_path):
     process = identify_bag(folder, '--json')
     assert process.returncode == 0, process.stderr
     found = json.loads(process.stdout)
-    detail = f'seed {seed}, mode {mode}, found {found}'
-    assert abs(found['mode_frequency_hz'] / mode[0] - 1) <= 0.01, detail
-    assert abs(found['mode_damping'] / mode[1] - 1) <= 0.20, detail
-    assert abs(found['mode_lever_m'] / mode[2] - 1) <= 0.05, detail
+    assert_within_bounds(json_mode(found), mode, f'seed {seed}, mode {mode}, found {found}')
 
 
 def test_a_vibration_free_move_is_said_to_be_fitted_on_the_whole_record(tmp_path):

@@ -19,10 +19,7 @@ from multiprocessing import Pool
 import numpy as np
 
 from cover_planner.identify import Record, identify
-from cover_sim.synthetic_move import draw_mode, move
-
-BOUNDS = np.array([0.01, 0.20, 0.05])
-POSITION_NOISE, DEFLECTION_NOISE = 1e-5, 1e-6
+from cover_sim.synthetic_move import BOUNDS, DEFLECTION_NOISE, POSITION_NOISE, draw_mode, move
 
 
 def draw_corner(rng) -> tuple[float, float, float]:
@@ -48,7 +45,7 @@ def main() -> None:
     args = parser.parse_args()
     with Pool(2) as pool:
         found = np.abs(np.array(pool.map(errors, [(args.kind, s) for s in range(args.draws)])))
-    out = np.flatnonzero((found > BOUNDS).any(axis=1))
+    out = np.flatnonzero((found > np.array(BOUNDS)).any(axis=1))
     print(f'{args.kind}: {args.draws} draws (seeds 0-{args.draws - 1})')
     for name, row in (('worst', found.max(axis=0)),
                       ('99th percentile', np.percentile(found, 99, axis=0))):
