@@ -40,7 +40,8 @@ from scipy import optimize
 
 from cover_planner.family import RATIO_RANGE, PhaseTimes, Shape, phase_times, shape_of
 from cover_planner.limits import Limits
-from cover_planner.profile import TIME_RESOLUTION, Profile, on_time_grid
+from cover_planner.phase import quartic_peak
+from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, on_time_grid
 from cover_planner.motor import MotorParameters
 from cover_planner import physical, slsqp
 
@@ -50,9 +51,10 @@ OPTIMAL_VELOCITY_RATIO = 11.0 / 6.0
 OPTIMAL_PEAK_FACTOR = 5.76
 
 
-def symmetric_profile(theta0: float, theta3: float, t3: float,
-                      eta: float, rho: float) -> Profile:
-    """t1 = eta t3, t2 = t3 - t1, a11 = rho (theta3 - theta0) / t3, mirror-image phases.
+def symmetric_profile(theta0: float, theta3: float, t3: float, eta: float, rho: float,
+                      kind: type = Profile) -> Profile:
+    """t1 = eta t3, t2 = t3 - t1, a11 = rho (theta3 - theta0) / t3, mirror-image phases, as
+    a kind of Profile.
 
     With a cruise phase, t1 is put on the nanosecond grid (profile.on_time_grid).
     """
@@ -64,12 +66,42 @@ def symmetric_profile(theta0: float, theta3: float, t3: float,
         t1 = min(on_time_grid(eta * t3), math.floor(0.5 * t3 / TIME_RESOLUTION) * TIME_RESOLUTION)
     velocity = rho * move / t3
     theta1 = theta0 + 0.5 * (move - velocity * (t3 - 2.0 * t1))
-    return Profile(theta0, theta3, t1, theta1, t3 - t1, velocity, t3)
+    return kind(theta0, theta3, t1, theta1, t3 - t1, velocity, t3)
+
+
+#: the optimum's acceleration phase (ratio 6/11 in family.py's terms) in s = t / t1:
+#: velocity over a11 (s^2, s^3, s^4) and acceleration over a11 / t1 (s, s^2, s^3), those of
+#: phase.motion_coefficients at that ratio; its peak |velocity| is a11 (the acceleration
+#: keeps its sign) and its peak |jerk| 64 |theta3 - theta0| / t3^3, at s = 0
+OPTIMAL_VELOCITY = (48.0 / 11.0, -52.0 / 11.0, 15.0 / 11.0)
+OPTIMAL_ACCELERATION = (96.0 / 11.0, -156.0 / 11.0, 60.0 / 11.0)
+OPTIMAL_JERK_FACTOR = 64.0
+
+
+class OptimalProfile(Profile):
+    """optimal_profile's profile, whose exact peaks are in closed form: velocity a11,
+    acceleration OPTIMAL_PEAK_FACTOR and jerk OPTIMAL_JERK_FACTOR times |move| / t3^k, and
+    voltage and torque the peaks of the acceleration phase's quartics (mirror-image
+    phases whose acceleration keeps its sign: that phase has every peak, Profile.peaks).
+    The same values as Profile's own computation, to rounding, in two thirds of its time."""
+
+    def _exact_peaks(self, motor: MotorParameters) -> Peaks:
+        move, t3 = abs(self.theta3 - self.theta0), self.t3
+        velocity = abs(self.cruise_velocity)
+        slope = velocity / self.t1
+        (v2, v3, v4), (a1, a2, a3) = OPTIMAL_VELOCITY, OPTIMAL_ACCELERATION
+        peaks = []
+        for kv, ka in ((velocity / motor.gain, slope * motor.time_constant / motor.gain),
+                       (velocity * motor.damping, slope * motor.inertia)):
+            peaks.append(quartic_peak(ka * a1, kv * v2 + ka * a2, kv * v3 + ka * a3,
+                                      kv * v4)[0])
+        return Peaks(velocity, OPTIMAL_PEAK_FACTOR * move / (t3 * t3),
+                     OPTIMAL_JERK_FACTOR * move / (t3 * t3 * t3), *peaks)
 
 
 def optimal_profile(theta0: float, theta3: float, t3: float) -> Profile:
     """The least peak |acceleration| profile: t1 = t2 = t3/2, a11 = 11/6 (theta3-theta0)/t3."""
-    return symmetric_profile(theta0, theta3, t3, 0.5, OPTIMAL_VELOCITY_RATIO)
+    return symmetric_profile(theta0, theta3, t3, 0.5, OPTIMAL_VELOCITY_RATIO, OptimalProfile)
 
 
 def fits(profile: Profile, limits: Limits, motor: MotorParameters) -> bool:

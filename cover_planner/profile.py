@@ -179,6 +179,12 @@ class Profile:
         cached = self.__dict__.get('_peaks')
         if cached is not None and cached[0] == motor:
             return cached[1]
+        peaks = self._exact_peaks(motor)
+        self.__dict__['_peaks'] = (motor, peaks)
+        return peaks
+
+    def _exact_peaks(self, motor: MotorParameters) -> Peaks:
+        """peaks, computed: every phase's exact peaks, the larger of each."""
         v = self.cruise_velocity
         decel_width = self.t3 - self.t2
         constants = (motor.gain, motor.time_constant, motor.inertia, motor.damping)
@@ -193,13 +199,9 @@ class Profile:
             # and where velocity and acceleration share a sign, the deceleration's
             # |v - Tm a| and |f v - J a| are at most the acceleration's |v + Tm a| and
             # |f v + J a|, so the acceleration phase has every peak
-            peaks = Peaks(*accel)
-        else:
-            shared = dict(mirror=accel, motion=motion) if mirrored else {}
-            peaks = Peaks(*map(max, accel, phase_peaks(*decel_phase, -1.0, *constants,
-                                                       **shared)))
-        self.__dict__['_peaks'] = (motor, peaks)
-        return peaks
+            return Peaks(*accel)
+        shared = dict(mirror=accel, motion=motion) if mirrored else {}
+        return Peaks(*map(max, accel, phase_peaks(*decel_phase, -1.0, *constants, **shared)))
 
 
 def paper_profile(theta0: float, theta3: float, t3: float, b: float) -> Profile:

@@ -63,6 +63,23 @@ def test_closed_form_optimum_for_the_paper_case():
     assert math.degrees(profile.cruise_velocity) == pytest.approx(1100.0, rel=1e-12)
 
 
+def test_the_optimums_closed_form_peaks_are_its_profiles_to_rounding():
+    """OptimalProfile's peaks (closed form) against Profile's own computation of the same
+    fields, over moves, durations and motors: they differ by the rounding of the angles
+    (theta1 - theta0 cancels where the start is far from zero), and nothing more."""
+    rng = np.random.default_rng(3)
+    for _ in range(3000):
+        theta0, move = rng.uniform(-7.0, 7.0), rng.choice((-1.0, 1.0)) * 10 ** rng.uniform(-4, 1)
+        motor = MotorParameters(10 ** rng.uniform(-1, 1), 10 ** rng.uniform(-4, 0),
+                                10 ** rng.uniform(-5, -1), 10 ** rng.uniform(-7, -1))
+        optimum = optimal_profile(theta0, theta0 + move, 10 ** rng.uniform(-3, 1))
+        general = Profile(*(getattr(optimum, name) for name in (
+            'theta0', 'theta3', 't1', 'theta1', 't2', 'cruise_velocity', 't3')))
+        rounding = 64.0 * np.finfo(float).eps * (1.0 + abs(theta0 / move))
+        for mine, theirs in zip(optimum.peaks(motor), general.peaks(motor)):
+            assert abs(mine - theirs) <= rounding * theirs, (theta0, move, motor)
+
+
 def test_no_asymmetric_profile_beats_the_closed_form():
     """Multi-start local search over all four free parameters, asymmetric starts included."""
     starts = [(0.3, 0.3, 0.2, 1.4), (0.1, 0.4, 0.05, 1.3), (0.45, 0.2, 0.4, 1.6),
