@@ -34,6 +34,8 @@ class Limits:
         for name, value in items:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise ValueError(f'limit {name} must be a finite number > 0, got {value!r}')
+            object.__setattr__(self, name, float(value))
+        items = tuple((name, getattr(self, name)) for name, _ in items)
         # planning asks for these on every plan: computed once
         object.__setattr__(self, '_items', items)
 

@@ -104,6 +104,47 @@ def optimal_profile(theta0: float, theta3: float, t3: float) -> Profile:
     return symmetric_profile(theta0, theta3, t3, 0.5, OPTIMAL_VELOCITY_RATIO, OptimalProfile)
 
 
+def velocity_capped(theta0: float, theta3: float, t3: float, cap: float,
+                    motor: MotorParameters) -> Optional[Profile]:
+    """The least peak |acceleration| profile of duration t3 whose velocity stays within cap,
+    for |move| / t3 < cap < 11/6 |move| / t3, the closed-form optimum's a11 (None outside,
+    or where rounding leaves it outside the cap).
+
+    Every member's velocity reaches its a11, so a11 <= cap; a phase of ratio r and width h
+    has the peak a11 c(r) / h (c: the unit phase's peak acceleration), and the phases lose
+    sum (1 - r) h = t3 - |move| / a11 against cruising. So the peak is at least
+    a11 sum c(r) (1 - r) / (t3 - |move| / a11) >= 2 k a11^2 / (a11 t3 - |move|), k the least
+    (1 - r) c(r), at r = ACCELERATION_LIMITED_RATIO: both phases there with a11 = cap (the
+    bound falls with a11 up to 2 |move| / t3) reach it, if their widths leave a cruise.
+    Beyond that (cap above |move| / (r t3)) the phases meet at t3 / 2, with the ratio
+    |move| / (cap t3) between 6/11 and that r: the peak, a11 c(|move| / (a11 t3)), is convex
+    in a11 (c is) and least at the optimum's 11/6 |move| / t3, so a11 = cap again. Either
+    ratio keeps the acceleration's sign, so the velocity peaks at a11."""
+    move = theta3 - theta0
+    if not abs(move) < cap * t3 < OPTIMAL_VELOCITY_RATIO * abs(move):
+        return None
+    width = (t3 - abs(move) / cap) / (2.0 * (1.0 - ACCELERATION_LIMITED_RATIO))
+    if width >= 0.5 * t3:
+        t1 = 0.5 * t3
+    else:
+        t1 = min(on_time_grid(width),
+                 math.floor(0.5 * t3 / TIME_RESOLUTION) * TIME_RESOLUTION)
+    if t1 <= 0.0:
+        return None
+    for margin in VELOCITY_MARGINS:
+        velocity = math.copysign(cap * (1.0 - margin), move)
+        theta1 = theta0 + 0.5 * (move - velocity * (t3 - 2.0 * t1))
+        profile = Profile(theta0, theta3, t1, theta1, t3 - t1, velocity, t3)
+        if profile.peaks(motor).velocity <= cap:
+            return profile
+    return None
+
+
+#: velocity_capped's a11 below the cap by these, in turn, until the exact velocity peak
+#: (the end velocity, a sum of terms ~30 a11 that cancel) is within it
+VELOCITY_MARGINS = (0.0, 1e-14, 1e-12)
+
+
 def fits(profile: Profile, limits: Limits, motor: MotorParameters) -> bool:
     """Whether the profile's exact peaks are all within the limits."""
     return limits.worst(profile.peaks(motor))[1] <= 1.0
@@ -132,6 +173,10 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
     again a little inside t3, and else moves toward the anchor until its exact
     peaks fit (_best_fitted).
 
+    A velocity cap alone (the acceleration's aside) has its answer in closed form
+    (velocity_capped); the wider search (extra_starts) does not take it, so that it stays
+    an oracle for it.
+
     The minimum-time shape is needed as a start, not only as the anchor: a search that
     computed it only for the anchor, when no result fitted, fell short near the shortest
     time (t3 1.001 x of it) by up to 1.5 % in 2 of 60 random cases (bench_family, seed 9).
@@ -140,6 +185,11 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
     best = optimal_profile(theta0, theta3, t3)
     if fits(best, others, motor):
         return (best if fits(best, limits, motor) else None), None
+    capped = None if extra_starts or others.items() != [('velocity', others.velocity)] else \
+        velocity_capped(theta0, theta3, t3, others.velocity, motor)
+    if capped is not None:
+        # the least acceleration within the cap: no member fits if it does not
+        return (capped if fits(capped, limits, motor) else None), None
     make = lambda shape: shape.profile(theta0, theta3, t3)  # noqa: E731
     anchor = next((shape for shape in ANCHORS if fits(make(shape), others, motor)), None)
     fastest = None
@@ -392,7 +442,7 @@ RATIO_BOXES = tuple((accel, decel) for accel in _RATIO_HALVES for decel in _RATI
 
 def _box_of(shape: Shape) -> tuple:
     """The ratio box (RATIO_BOXES) the shape is in, the lower one at the kink."""
-    return tuple(_RATIO_HALVES[ratio > RATIO_KINK]
+    return tuple(_RATIO_HALVES[int(ratio > RATIO_KINK)]
                  for ratio in (shape.accel_ratio, shape.decel_ratio))
 
 

@@ -80,17 +80,22 @@ class PlanRequest:
             self.vibration_spec()
         _finite('start angle', self.start)
         _finite('target angle', self.target)
+        # numpy's scalars pass as floats but index and compare as numpy's: planned as floats
+        object.__setattr__(self, 'start', float(self.start))
+        object.__setattr__(self, 'target', float(self.target))
         if self.target == self.start:
             raise ValueError(f'move is zero: start and target are both {self.start!r} rad')
         if not self.min_time:
             _finite('duration', self.duration)
             if self.duration < TIME_RESOLUTION:
                 raise ValueError(f'duration must be >= 1 ns, got {self.duration!r}')
-            object.__setattr__(self, 'duration', on_time_grid(self.duration))
+            object.__setattr__(self, 'duration', float(on_time_grid(self.duration)))
         if not isinstance(self.method, Method):
             object.__setattr__(self, 'method', Method.parse(self.method))
         if self.method is Method.PAPER_B and not (math.isfinite(self.b) and 0.0 < self.b <= 0.5):
             raise ValueError(f'b must be in (0, 0.5], got {self.b!r}')
+        if self.method is Method.PAPER_B:
+            object.__setattr__(self, 'b', float(self.b))
         if self.min_time and self.method is Method.SEARCH:
             raise ValueError('min-time mode works with methods optimal and paper_b, not search')
 

@@ -8,10 +8,12 @@ from scipy import optimize
 
 from cover_planner.family import shortest_time
 from cover_planner.limits import Limits
-from cover_planner.optimal import (OPTIMAL_PEAK_FACTOR, OPTIMAL_SHAPE, best_within_limits,
-                                   minimum_time, optimal_profile)
+from cover_planner.optimal import (ACCELERATION_LIMITED_RATIO, OPTIMAL_PEAK_FACTOR,
+                                   OPTIMAL_SHAPE, OPTIMAL_VELOCITY_RATIO, WIDER_STARTS,
+                                   best_within_limits, limited_optimum, minimum_time,
+                                   optimal_profile)
 from cover_planner.plan import Method, PlanRequest, PlanStatus, plan
-from cover_planner.profile import Profile, paper_profile
+from cover_planner.profile import Profile, on_time_grid, paper_profile
 from cover_planner.search import subsection_search
 from cover_planner.motor import MotorParameters
 
@@ -119,6 +121,71 @@ def test_velocity_cap_forces_a_cruise_phase_and_holds_exactly():
     assert peaks.velocity == pytest.approx(cap, rel=1e-8)
     assert math.degrees(peaks.acceleration) < math.degrees(
         paper_profile(0, MOVE, 0.2, 0.302).peaks().acceleration)
+
+
+def velocity_capped_cases(count, seed):
+    """(theta0, move, t3, cap) over both of velocity_capped's cases: caps from just above
+    |move| / t3 to just below the optimum's 11/6 |move| / t3, the boundary between a cruise
+    and none (|move| / (r t3)) among them, each perturbed by a few ulps."""
+    rng = np.random.default_rng(seed)
+    boundary = 1.0 / ACCELERATION_LIMITED_RATIO
+    for index in range(count):
+        theta0 = rng.uniform(-3.0, 3.0)
+        move = rng.choice((-1.0, 1.0)) * math.radians(rng.uniform(5.0, 360.0))
+        t3 = rng.uniform(0.05, 2.0)
+        ratio = (1.0 + 1e-6, boundary, OPTIMAL_VELOCITY_RATIO * (1.0 - 1e-9))[index % 4] \
+            if index % 4 < 3 else rng.uniform(1.001, OPTIMAL_VELOCITY_RATIO)
+        cap = ratio * abs(move) / t3 * (1.0 + rng.integers(-4, 5) * np.finfo(float).eps)
+        yield theta0, move, t3, cap
+
+
+def test_a_velocity_cap_alone_is_planned_in_closed_form_no_worse_than_the_search():
+    """plan() under a velocity cap alone (optimal.velocity_capped) against the shape search
+    that served it before, which a second, unreachable limit still sends it to: within the
+    cap, the move's own t3 and target, and no more acceleration than the search's."""
+    for theta0, move, t3, cap in velocity_capped_cases(40, 11):
+        result = plan(PlanRequest(theta0, theta0 + move, t3, limits=Limits(velocity=cap)))
+        searched = best_within_limits(theta0, theta0 + move, result.request.duration,
+                                      Limits(velocity=cap, torque=1e9), MOTOR)
+        assert result.ok, (theta0, move, t3, cap)
+        assert result.profile.t3 == result.request.duration == on_time_grid(t3)
+        assert result.profile.theta3 == theta0 + move
+        assert result.peaks.velocity <= cap
+        if searched is not None:  # the search finds nothing at 1 + 1e-6 x the mean velocity
+            found, theirs = result.peaks.acceleration, searched.peaks(MOTOR).acceleration
+            assert found <= theirs * (1.0 + 1e-12), (theta0, move, t3, cap, found / theirs)
+
+
+def test_numpy_scalars_plan_as_floats_do():
+    """A move, duration and limits given as numpy's float64 (which pass as floats) plan the
+    same profile; the search's ratio boxes once took numpy's bool for an index and raised."""
+    theta0, move, t3, cap = -2.228578783384802, 3.8141014715821187, 0.10594356632529187, \
+        36.001292178258964
+    for limits in ({'velocity': cap}, {'velocity': cap, 'torque': 1e9}):
+        floats = plan(PlanRequest(theta0, theta0 + move, t3, limits=Limits(**limits)))
+        scalar_limits = Limits(**{name: np.float64(value) for name, value in limits.items()})
+        scalars = plan(PlanRequest(np.float64(theta0), np.float64(theta0) + np.float64(move),
+                                   np.float64(t3), limits=scalar_limits))
+        assert floats.ok and scalars.profile == floats.profile
+
+
+def test_a_velocity_cap_alone_is_never_worse_than_the_wider_search():
+    for theta0, move, t3, cap in velocity_capped_cases(8, 12):
+        if cap < 1.01 * abs(move) / t3:
+            continue  # the wider search's starts find no member this close to the mean
+        mine = best_within_limits(theta0, theta0 + move, t3, Limits(velocity=cap), MOTOR)
+        wider = limited_optimum(theta0, theta0 + move, t3, Limits(velocity=cap), MOTOR,
+                                WIDER_STARTS)[0]
+        assert mine.peaks(MOTOR).acceleration <= \
+            wider.peaks(MOTOR).acceleration * (1.0 + 1e-12)
+
+
+def test_a_velocity_cap_at_or_below_the_mean_velocity_is_refused_with_the_shortest_time():
+    cap = MOVE / 0.2
+    for limit in (cap, cap * (1.0 - 1e-12)):
+        result = plan(PlanRequest(0.0, MOVE, 0.2, limits=Limits(velocity=limit)))
+        assert result.status is PlanStatus.LIMIT_INFEASIBLE
+        assert result.shortest_duration >= 0.2
 
 
 def test_limited_optimum_is_a_local_optimum_of_the_free_family():
