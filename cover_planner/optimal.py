@@ -117,9 +117,11 @@ def velocity_capped(theta0: float, theta3: float, t3: float, cap: float,
     (1 - r) c(r), at r = ACCELERATION_LIMITED_RATIO: both phases there with a11 = cap (the
     bound falls with a11 up to 2 |move| / t3) reach it, if their widths leave a cruise.
     Beyond that (cap above |move| / (r t3)) the phases meet at t3 / 2, with the ratio
-    |move| / (cap t3) between 6/11 and that r: the peak, a11 c(|move| / (a11 t3)), is convex
-    in a11 (c is) and least at the optimum's 11/6 |move| / t3, so a11 = cap again. Either
-    ratio keeps the acceleration's sign, so the velocity peaks at a11."""
+    |move| / (cap t3) between 6/11 and that r: among mirror-image members the peak,
+    a11 c(|move| / (a11 t3)), is convex in a11 (c is) and least at the optimum's
+    11/6 |move| / t3, so a11 = cap again (that no asymmetric member does better there is
+    the searches' finding, test_optimal, not a proof). Either ratio keeps the
+    acceleration's sign, so the velocity peaks at a11."""
     move = theta3 - theta0
     if not abs(move) < cap * t3 < OPTIMAL_VELOCITY_RATIO * abs(move):
         return None
