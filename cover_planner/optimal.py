@@ -43,7 +43,7 @@ from cover_planner.limits import Limits
 from cover_planner.phase import quartic_peak
 from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, on_time_grid
 from cover_planner.motor import MotorParameters
-from cover_planner import physical, slsqp
+from cover_planner import physical, relaxation, slsqp
 
 #: a11 over the acceleration phase's mean velocity at the optimum (derivation above)
 OPTIMAL_VELOCITY_RATIO = 11.0 / 6.0
@@ -513,16 +513,73 @@ def shortest_duration(make: Callable[[float], Profile], estimate: float, limits:
 def minimum_time(theta0: float, theta3: float, limits: Limits,
                  motor: MotorParameters) -> Profile:
     """Shortest profile of the four-parameter family within every limit ("open as fast as
-    possible"): physical.fastest from MIN_TIME_STARTS, and JERK_LIMITED_SHAPE where a jerk
-    limit is set (every limit an explicit peak of one phase, SLSQP in the phases' physical
-    variables), then the exact shortest time of its shape on the nanosecond grid
-    (shortest_duration)."""
+    possible"): the shortest under the acceleration or the torque limit alone where it
+    meets the others (decided_by_one, no search), else physical_minimum_time's search."""
     if not limits:
         raise ValueError('minimum time needs at least one limit')
+    return decided_by_one(theta0, theta3, limits, motor) or \
+        physical_minimum_time(theta0, theta3, limits, motor)
+
+
+def physical_minimum_time(theta0: float, theta3: float, limits: Limits,
+                          motor: MotorParameters) -> Profile:
+    """minimum_time's search: physical.fastest from MIN_TIME_STARTS, and
+    JERK_LIMITED_SHAPE where a jerk limit is set (every limit an explicit peak of one
+    phase, SLSQP in the phases' physical variables), then the exact shortest time of its
+    shape on the nanosecond grid (shortest_duration)."""
     starts = MIN_TIME_STARTS + (JERK_LIMITED_SHAPE,) * (limits.jerk is not None)
     shape, estimate = physical.fastest(physical.problem(theta3 - theta0, limits, motor), starts)
     make = lambda t3: shape.profile(theta0, theta3, t3)  # noqa: E731
     return make(shortest_duration(make, estimate, limits, motor))
+
+
+def decided_by_one(theta0: float, theta3: float, limits: Limits,
+                   motor: MotorParameters) -> Optional[Profile]:
+    """The shortest profile under the acceleration or the torque limit alone, where it
+    meets every other limit: then it is the answer (relaxation.py). None where neither
+    is set, or neither decides: another limit binds, or the torque's Newton does not
+    settle on its checks."""
+    distance = abs(theta3 - theta0)
+    for name in ('acceleration', 'torque'):
+        bound = getattr(limits, name)
+        if bound is None:
+            continue
+        if name == 'acceleration':
+            make = _remembered(lambda t3: optimal_profile(theta0, theta3, t3))
+            estimate = math.sqrt(OPTIMAL_PEAK_FACTOR * distance / bound)
+        else:
+            t3 = math.sqrt(OPTIMAL_PEAK_FACTOR * distance * motor.inertia / bound)
+            start = optimal_profile(theta0, theta3, t3)
+            if limits.without(name).worst(start.peaks(motor))[1] > 1.0 + RELAXED_REACH:
+                continue  # Newton's answer, a few % from its start, would not fit either
+            found = relaxation.torque_limited_shape(distance, bound, motor, OPTIMAL_SHAPE, t3)
+            if found is None:
+                continue
+            make = _remembered(lambda t3, shape=found[0]: shape.profile(theta0, theta3, t3))
+            estimate = found[1]
+        alone = shortest_duration(make, estimate, Limits(**{name: bound}), motor)
+        # the shape reaches the duration found (no other branch of its peaks binds first)
+        if alone <= estimate * (1.0 + 1e-9) + 3.0 * TIME_RESOLUTION and \
+                fits(make(alone), limits, motor):
+            return make(alone)
+    return None
+
+
+#: decided_by_one does not try the torque's Newton where its start, the acceleration-bound
+#: optimum, exceeds another limit by more than this (Table I at 9 V: by 47 %)
+RELAXED_REACH = 0.1
+
+
+def _remembered(make: Callable[[float], Profile]) -> Callable[[float], Profile]:
+    """make, returning the same profile (and so its computed peaks) for a duration asked
+    for before: shortest_duration's answer is one it tried."""
+    made: dict = {}
+
+    def remembered(t3: float) -> Profile:
+        if t3 not in made:
+            made[t3] = make(t3)
+        return made[t3]
+    return remembered
 
 
 def search_minimum_time(theta0: float, theta3: float, limits: Limits,

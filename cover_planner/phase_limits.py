@@ -58,6 +58,21 @@ def branch_gradients(terms: PeakTerms, q: float, r: float) -> dict:
     smooth constraint where a limit on the peak is not. Branches where e vanishes (the
     ends of a quantity that starts from rest) are left out. The coefficients are those of
     phase.motion_coefficients(r, 1, 1) and their derivatives in r and q, written out."""
+    (e0, e1, e2, e3, e4), (r0, r1, r2, r3, r4), (q0, q1, q2, q3) = peak_polynomials(terms, q, r)
+    tiny = 1e-12 * max(abs(e0), abs(e1), abs(e2), abs(e3), abs(e4))
+    found = {}
+    for key, s in enumerate((0.0, 1.0, *_inner(e1, e2, e3, e4))):
+        value = e0 + s * (e1 + s * (e2 + s * (e3 + s * e4)))
+        if abs(value) <= tiny:
+            continue
+        m_q = q0 + s * (q1 + s * (q2 + s * q3))
+        m_r = r0 + s * (r1 + s * (r2 + s * (r3 + s * r4)))
+        found[key] = (value, m_q, m_r, 1.0) if value > 0.0 else (-value, -m_q, -m_r, -1.0)
+    return found
+
+
+def peak_polynomials(terms: PeakTerms, q: float, r: float) -> tuple:
+    """e's ascending coefficients in s, and those of its derivatives in r and in q."""
     alpha, beta, gamma = terms
     b, g, gq = beta * q, gamma * q * q, 2.0 * gamma * q
     a1, a2, a3 = 60.0 * r - 24.0, 84.0 - 180.0 * r, 120.0 * r - 60.0
@@ -67,17 +82,54 @@ def branch_gradients(terms: PeakTerms, q: float, r: float) -> dict:
     r0, r1, r2 = 60.0 * g, 60.0 * b - 360.0 * g, 30.0 * alpha - 180.0 * b + 360.0 * g
     r3, r4 = 120.0 * b - 60.0 * alpha, 30.0 * alpha
     q0, q1, q2, q3 = gq * a1, beta * a1 + gq * j1, beta * a2 + gq * j2, beta * a3
-    tiny = 1e-12 * max(abs(e0), abs(e1), abs(e2), abs(e3), abs(e4))
-    found = {}
+    return (e0, e1, e2, e3, e4), (r0, r1, r2, r3, r4), (q0, q1, q2, q3)
+
+
+class Curvature(NamedTuple):
+    """|e| at a branch's argmax s, and its first and second derivatives in (q, r)."""
+
+    value: float
+    q: float
+    r: float
+    qq: float
+    qr: float
+    rr: float
+
+
+def branch_curvature(terms: PeakTerms, q: float, r: float, s: float) -> Curvature:
+    """|e| of the branch whose argmax is s (an end, or an extremum of e inside), with its
+    derivatives to second order: inside, the argmax moves with (q, r), which adds
+    -e_sx e_sy / e_ss (the envelope theorem to second order); e is linear in r."""
+    alpha, beta, gamma = terms
+    (e0, e1, e2, e3, e4), (r0, r1, r2, r3, r4), (q0, q1, q2, q3) = peak_polynomials(terms, q, r)
+    a1, j1, j2 = 60.0 * r - 24.0, 168.0 - 360.0 * r, 360.0 * r - 180.0
+    value = e0 + s * (e1 + s * (e2 + s * (e3 + s * e4)))
+    m_q = q0 + s * (q1 + s * (q2 + s * q3))
+    m_r = r0 + s * (r1 + s * (r2 + s * (r3 + s * r4)))
+    m_qq = 2.0 * gamma * (a1 + s * (j1 + s * j2))
+    m_qr = 120.0 * gamma * q + s * (60.0 * beta - 720.0 * gamma * q + s * (
+        720.0 * gamma * q - 180.0 * beta + s * 120.0 * beta))
+    m_rr = 0.0
+    if 0.0 < s < 1.0:
+        e_ss = 2.0 * e2 + s * (6.0 * e3 + s * 12.0 * e4)
+        if e_ss != 0.0:
+            s_q = q1 + s * (2.0 * q2 + s * 3.0 * q3)
+            s_r = r1 + s * (2.0 * r2 + s * (3.0 * r3 + s * 4.0 * r4))
+            m_qq -= s_q * s_q / e_ss
+            m_qr -= s_q * s_r / e_ss
+            m_rr -= s_r * s_r / e_ss
+    sign = 1.0 if value > 0.0 else -1.0
+    return Curvature(sign * value, sign * m_q, sign * m_r, sign * m_qq, sign * m_qr,
+                     sign * m_rr)
+
+
+def inner_extrema(terms: PeakTerms, q: float, r: float) -> list:
+    """The argmaxes s of e's extrema inside the phase, as branch_gradients finds them."""
+    return _inner(*peak_polynomials(terms, q, r)[0][1:])
+
+
+def _inner(e1: float, e2: float, e3: float, e4: float) -> list:
     # an extremum at an end (the acceleration's zeros there, the velocity's extrema) is
     # that end's branch: rounding would put it just inside, or not, and shift the keys
-    inner = sorted(s for s in unit_roots(e1, 2.0 * e2, 3.0 * e3, 4.0 * e4)
-                   if END_GAP < s < 1.0 - END_GAP)
-    for key, s in enumerate((0.0, 1.0, *inner)):
-        value = e0 + s * (e1 + s * (e2 + s * (e3 + s * e4)))
-        if abs(value) <= tiny:
-            continue
-        m_q = q0 + s * (q1 + s * (q2 + s * q3))
-        m_r = r0 + s * (r1 + s * (r2 + s * (r3 + s * r4)))
-        found[key] = (value, m_q, m_r, 1.0) if value > 0.0 else (-value, -m_q, -m_r, -1.0)
-    return found
+    return sorted(s for s in unit_roots(e1, 2.0 * e2, 3.0 * e3, 4.0 * e4)
+                  if END_GAP < s < 1.0 - END_GAP)

@@ -236,9 +236,10 @@ def _infeasible(request: PlanRequest, limits: Limits, peaks: Optional[Peaks],
                               time.perf_counter() - started)
     elapsed = time.perf_counter() - started
     name = limits.worst(peaks if peaks is not None else fastest.peaks(request.motor))[0]
+    shortest = f'{fastest.t3:.6f}' if fastest.t3 < 1e6 else f'{fastest.t3:.6g}'
     message = (f'the {name} limit ({getattr(limits, name):g} {UNITS[name]}) cannot '
                f'be met in {request.duration:g} s; the shortest feasible duration is '
-               f'{fastest.t3:.6f} s')
+               f'{shortest} s')
     return PlanResult(PlanStatus.LIMIT_INFEASIBLE, request, binding_limit=name,
                       compute_time=elapsed,
                       refusal=message, shortest_duration=fastest.t3)

@@ -279,11 +279,21 @@ def test_fixed_time_with_limits_meets_them_or_says_why(move, t3, limits):
                                 limits=limits)).ok
 
 
-@pytest.mark.parametrize('name', ['velocity', 'acceleration'])
+@pytest.mark.parametrize('name', ['velocity', 'torque'])
 def test_limits_too_small_to_compute_are_refused_by_name_not_raised(name):
     result = plan(PlanRequest(0.0, math.radians(120.0), 0.2, limits=Limits(**{name: 1e-300})))
     assert result.status is PlanStatus.OVERFLOW
     assert f'{name} 1e-300' in result.message
+
+
+def test_an_acceleration_limit_of_1e_300_is_refused_with_its_shortest_duration():
+    """Its shortest time has a closed form (optimal.decided_by_one), so it is no overflow:
+    sqrt(5.76 |d| / A), 3.47e150 s, named in the refusal."""
+    result = plan(PlanRequest(0.0, MOVE, 0.2, limits=Limits(acceleration=1e-300)))
+    assert result.status is PlanStatus.LIMIT_INFEASIBLE
+    assert result.shortest_duration == pytest.approx(math.sqrt(5.76 * MOVE / 1e-300), rel=1e-9)
+    assert 'acceleration limit (1e-300 rad/s^2)' in result.message
+    assert 'duration is 3.47329e+150 s' in result.message
 
 
 def test_a_duration_just_above_the_shortest_feasible_one_is_planned():

@@ -56,8 +56,7 @@ from cover_planner.limits import Limits
 from cover_planner.motor import MotorParameters
 
 from cover_planner.family import Shape
-from cover_planner.phase_limits import END_GAP
-from cover_planner.phase import unit_roots
+from cover_planner.phase_limits import peak_polynomials, branch_curvature, inner_extrema
 
 #: branch_curvatures: an extremum this close to an end is the same constraint as the end
 #: to second order, and merges with it
@@ -472,53 +471,24 @@ def fastest(problem, starts: tuple) -> tuple[Shape, float]:
 def branch_curvatures(terms, q: float, r: float) -> list:
     """The branches of branch_gradients with second derivatives: per branch (kind, |e|,
     m_q, m_r, m_qq, m_qr, m_rr), kind 0 and 1 for the ends, 2 and 3 for the largest inner
-    extremum where e > 0 and where e < 0. An inner branch's second derivatives carry the
-    argmax's motion, e_xy - e_sx e_sy / e_ss (the envelope theorem to second order); e is
-    linear in r, so e_rr = 0."""
-    alpha, beta, gamma = terms
-    b, g, gq = beta * q, gamma * q * q, 2.0 * gamma * q
-    a1, a2, a3 = 60.0 * r - 24.0, 84.0 - 180.0 * r, 120.0 * r - 60.0
-    j1, j2 = 168.0 - 360.0 * r, 360.0 * r - 180.0
-    e0, e1, e2 = g * a1, b * a1 + g * j1, alpha * (30.0 * r - 12.0) + b * a2 + g * j2
-    e3, e4 = alpha * (28.0 - 60.0 * r) + b * a3, alpha * (30.0 * r - 15.0)
-    r0, r1, r2 = 60.0 * g, 60.0 * b - 360.0 * g, 30.0 * alpha - 180.0 * b + 360.0 * g
-    r3, r4 = 120.0 * b - 60.0 * alpha, 30.0 * alpha
-    q0, q1, q2, q3 = gq * a1, beta * a1 + gq * j1, beta * a2 + gq * j2, beta * a3
-    qq0, qq1, qq2 = 2.0 * gamma * a1, 2.0 * gamma * j1, 2.0 * gamma * j2
-    qr0, qr1 = 120.0 * gamma * q, 60.0 * beta - 720.0 * gamma * q
-    qr2, qr3 = 720.0 * gamma * q - 180.0 * beta, 120.0 * beta
+    extremum where e > 0 and where e < 0 (phase_limits.branch_curvature: an inner branch's
+    second derivatives carry the argmax's motion)."""
+    (e0, e1, e2, e3, e4), _, _ = peak_polynomials(terms, q, r)
     tiny = 1e-12 * max(abs(e0), abs(e1), abs(e2), abs(e3), abs(e4))
     found = {}
-    inner = [s for s in unit_roots(e1, 2.0 * e2, 3.0 * e3, 4.0 * e4)
-             if END_GAP < s < 1.0 - END_GAP]
-    for s in (0.0, 1.0, *inner):
+    for s in (0.0, 1.0, *inner_extrema(terms, q, r)):
         value = e0 + s * (e1 + s * (e2 + s * (e3 + s * e4)))
         if abs(value) <= tiny:
             continue
-        sign = 1.0 if value > 0.0 else -1.0
         if s <= MERGED_GAP:
             kind = 0
         elif s >= 1.0 - MERGED_GAP:
             kind = 1
         else:
-            kind = 2 if sign > 0.0 else 3
+            kind = 2 if value > 0.0 else 3
         if kind in found and found[kind][1] >= abs(value):
             continue
-        m_q = q0 + s * (q1 + s * (q2 + s * q3))
-        m_r = r0 + s * (r1 + s * (r2 + s * (r3 + s * r4)))
-        m_qq = qq0 + s * (qq1 + s * qq2)
-        m_qr = qr0 + s * (qr1 + s * (qr2 + s * qr3))
-        m_rr = 0.0
-        if 0.0 < s < 1.0:
-            e_ss = 2.0 * e2 + s * (6.0 * e3 + s * 12.0 * e4)
-            if e_ss != 0.0:
-                s_q = q1 + s * (2.0 * q2 + s * 3.0 * q3)
-                s_r = r1 + s * (2.0 * r2 + s * (3.0 * r3 + s * 4.0 * r4))
-                m_qq -= s_q * s_q / e_ss
-                m_qr -= s_q * s_r / e_ss
-                m_rr -= s_r * s_r / e_ss
-        found[kind] = (kind, sign * value, sign * m_q, sign * m_r, sign * m_qq, sign * m_qr,
-                       sign * m_rr)
+        found[kind] = (kind, *branch_curvature(terms, q, r, s))
     return list(found.values())
 
 
