@@ -33,6 +33,8 @@ from cover_planner.phase import motion_coefficients, polyval, quadratic_peak, qu
 from cover_planner.profile import TIME_RESOLUTION, Profile, on_time_grid
 
 RATIO_RANGE = (0.4, 1.0)
+#: above this ratio a phase's acceleration changes sign and its velocity overshoots a11
+RATIO_KINK = 0.6
 
 
 class Shape(NamedTuple):

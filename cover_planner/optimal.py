@@ -38,9 +38,11 @@ from typing import Callable, Optional
 import numpy as np
 from scipy import optimize
 
-from cover_planner.family import RATIO_RANGE, PhaseTimes, Shape, phase_times, shape_of
+from cover_planner.family import RATIO_KINK, RATIO_RANGE, PhaseTimes, Shape, phase_times, \
+    shape_of
 from cover_planner.limits import Limits
 from cover_planner.phase import quartic_peak
+from cover_planner.phase_limits import PeakTerms, branch_gradients
 from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, on_time_grid
 from cover_planner.motor import MotorParameters
 from cover_planner import physical, relaxation, slsqp
@@ -436,8 +438,7 @@ STALLED = 6
 #: velocity (velocity, voltage, torque) then moves from inside the phase to its end, and
 #: the phase's shortest time has a kink in the ratio at 3/5, on which SLSQP stalls (0.1-2 %
 #: short of the best in 1 random case in 10). The searches run in each box it splits the
-#: two ratios into, where the kink is a bound.
-RATIO_KINK = 0.6
+#: two ratios into, where the kink (family.RATIO_KINK) is a bound.
 _RATIO_HALVES = ((RATIO_RANGE[0], RATIO_KINK), (RATIO_KINK, RATIO_RANGE[1]))
 RATIO_BOXES = tuple((accel, decel) for accel in _RATIO_HALVES for decel in _RATIO_HALVES)
 
@@ -535,34 +536,59 @@ def physical_minimum_time(theta0: float, theta3: float, limits: Limits,
 
 def decided_by_one(theta0: float, theta3: float, limits: Limits,
                    motor: MotorParameters) -> Optional[Profile]:
-    """The shortest profile under the acceleration or the torque limit alone, where it
-    meets every other limit: then it is the answer (relaxation.py). None where neither
-    is set, or neither decides: another limit binds, or the torque's Newton does not
-    settle on its checks."""
-    distance = abs(theta3 - theta0)
-    for name in ('acceleration', 'torque'):
-        bound = getattr(limits, name)
-        if bound is None:
-            continue
-        if name == 'acceleration':
-            make = _remembered(lambda t3: optimal_profile(theta0, theta3, t3))
-            estimate = math.sqrt(OPTIMAL_PEAK_FACTOR * distance / bound)
-        else:
-            t3 = math.sqrt(OPTIMAL_PEAK_FACTOR * distance * motor.inertia / bound)
-            start = optimal_profile(theta0, theta3, t3)
-            if limits.without(name).worst(start.peaks(motor))[1] > 1.0 + RELAXED_REACH:
-                continue  # Newton's answer, a few % from its start, would not fit either
-            found = relaxation.torque_limited_shape(distance, bound, motor, OPTIMAL_SHAPE, t3)
-            if found is None:
-                continue
-            make = _remembered(lambda t3, shape=found[0]: shape.profile(theta0, theta3, t3))
-            estimate = found[1]
-        alone = shortest_duration(make, estimate, Limits(**{name: bound}), motor)
+    """The shortest profile under the acceleration limit alone, or under the torque limit
+    alone, or under the torque and the velocity limit, where it meets every other limit:
+    then it is the answer (relaxation.py). None where none of them is set, or none
+    decides: another limit binds, or the torque's Newton does not settle on its checks."""
+    for relaxed, make, estimate in _relaxations(theta0, theta3, limits, motor):
+        alone = shortest_duration(make, estimate, relaxed, motor)
         # the shape reaches the duration found (no other branch of its peaks binds first)
         if alone <= estimate * (1.0 + 1e-9) + 3.0 * TIME_RESOLUTION and \
                 fits(make(alone), limits, motor):
             return make(alone)
     return None
+
+
+def _relaxations(theta0: float, theta3: float, limits: Limits, motor: MotorParameters):
+    """decided_by_one's candidates, cheapest first: (the limits relaxed to, make(t3) of
+    the shape, the duration it has under them)."""
+    distance = abs(theta3 - theta0)
+    if limits.acceleration is not None:
+        yield (Limits(acceleration=limits.acceleration),
+               _remembered(lambda t3: optimal_profile(theta0, theta3, t3)),
+               math.sqrt(OPTIMAL_PEAK_FACTOR * distance / limits.acceleration))
+    torque = limits.torque
+    if torque is None:
+        return
+    t3 = math.sqrt(OPTIMAL_PEAK_FACTOR * distance * motor.inertia / torque)
+    starts = [(Limits(torque=torque), OPTIMAL_SHAPE, t3, None)]
+    if limits.velocity is not None:
+        # both phases at the acceleration-bound ratio, a11 at the cap (velocity_capped's
+        # argument, under J a <= torque): the start where the cap binds as well
+        cap, ratio = limits.velocity, ACCELERATION_LIMITED_RATIO
+        width = motor.inertia * cap * _unit_peak(ratio) / torque
+        duration = distance / cap + 2.0 * (1.0 - ratio) * width
+        if distance / cap > 2.0 * ratio * width:
+            starts.append((Limits(velocity=cap, torque=torque),
+                           Shape(width / duration, width / duration, ratio, ratio), duration,
+                           cap))
+    for relaxed, shape, t3, cap in starts:
+        others = Limits(**{name: value for name, value in limits.items()
+                           if getattr(relaxed, name) is None})
+        # the optimum's peaks come in closed form: a fifth of the general ones' time
+        start = optimal_profile(theta0, theta3, t3) if shape is OPTIMAL_SHAPE else \
+            shape.profile(theta0, theta3, t3)
+        if others and others.worst(start.peaks(motor))[1] > 1.0 + RELAXED_REACH:
+            continue  # Newton's answer, a few % from its start, would not fit either
+        found = relaxation.torque_limited_shape(distance, torque, motor, shape, t3, cap)
+        if found is not None:
+            yield (relaxed, _remembered(lambda t3, shape=found[0]:
+                                        shape.profile(theta0, theta3, t3)), found[1])
+
+
+def _unit_peak(ratio: float) -> float:
+    """Peak |acceleration| of a phase of unit width ending at unit velocity, at a ratio."""
+    return max(branch_gradients(UNIT_ACCELERATION_TERMS, 1.0, ratio).values())[0]
 
 
 #: decided_by_one does not try the torque's Newton where its start, the acceleration-bound
@@ -630,6 +656,8 @@ def search_minimum_time(theta0: float, theta3: float, limits: Limits,
 OPTIMAL_SHAPE = Shape(0.5, 0.5, 1.0 / OPTIMAL_VELOCITY_RATIO, 1.0 / OPTIMAL_VELOCITY_RATIO)
 #: peak |acceleration| of a unit move in unit time is the square of its time at this limit
 UNIT_ACCELERATION = Limits(acceleration=1.0)
+#: the acceleration's (alpha, beta, gamma) on a phase (phase_limits.limit_terms)
+UNIT_ACCELERATION_TERMS = PeakTerms(0.0, 1.0, 0.0)
 #: a shorter deceleration phase that overshoots a11 a little: where voltage binds
 ASYMMETRIC_SHAPE = Shape(0.35, 0.45, 0.6, 0.7)
 #: short phases and a long cruise: where a velocity or voltage limit binds long before the

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 from typing import Optional
 
-from cover_planner.family import RATIO_RANGE, Shape
+from cover_planner.family import RATIO_KINK, RATIO_RANGE, Shape
 from cover_planner.motor import MotorParameters
 from cover_planner.phase_limits import branch_curvature, inner_extrema, limit_terms
 
@@ -39,23 +39,28 @@ SETTLED = 1e-6
 
 
 def torque_limited_shape(distance: float, torque: float, motor: MotorParameters,
-                         start: Shape, t3: float) -> Optional[tuple[Shape, float]]:
-    """The fastest shape under a torque limit alone and its duration (module docstring),
-    by Newton's method from the start shape at t3 (the acceleration-bound optimum, which
-    meets J a <= torque there); None where it does not settle or its checks fail.
+                         start: Shape, t3: float, cap: Optional[float] = None
+                         ) -> Optional[tuple[Shape, float]]:
+    """The fastest shape under a torque limit alone, or under it and a velocity cap, and
+    its duration (module docstring), by Newton's method from the start shape at t3 (the
+    acceleration-bound optimum under J a <= torque); None where it does not settle or its
+    checks fail.
 
     Variables z = (log a11, log h_a, r_a, log h_d, r_d) (a phase's width h and ratio r);
-    the duration is sum h (no cruise) = |d| / a11 + sum (1 - r) h; the constraints are each
-    phase's log(a11 |e(s*)| / M) = 0 at its inner torque peak s*, and the cruise's
-    log(a11 sum r h / |d|) = 0."""
+    the duration is |d| / a11 + sum (1 - r) h; the constraints are each phase's
+    log(a11 |e(s*)| / M) = 0 at its inner torque peak s*, and the cruise's
+    log(a11 sum r h / |d|) = 0 (no cruise left) or, with a cap, log(a11 / cap) = 0 (the
+    velocity peaks at a11 where no ratio passes 3/5: checked, as is a cruise >= 0)."""
     if motor.damping * t3 / motor.inertia > DAMPING_REACH:
         return None
     terms = (limit_terms('torque', 1.0, motor), limit_terms('torque', -1.0, motor))
     log_bound = math.log(torque)
     z = [math.log(start.velocity * distance / t3), math.log(start.accel_width * t3),
          start.accel_ratio, math.log(start.decel_width * t3), start.decel_ratio]
+    third = (lambda z: _cruise_row(z, distance)) if cap is None else \
+        (lambda z: (z[0] - math.log(cap), [1.0, 0.0, 0.0, 0.0, 0.0], {}))
     for _ in range(MAX_STEPS):
-        rows = _active_rows(z, terms, log_bound, distance)
+        rows = _active_rows(z, terms, log_bound, third)
         if rows is None:
             return None
         found = _newton_step(z, rows, distance)
@@ -67,11 +72,14 @@ def torque_limited_shape(distance: float, torque: float, motor: MotorParameters,
             break
     else:
         return None
-    if min(multipliers) <= 0.0 or not all(RATIO_RANGE[0] <= z[i] <= RATIO_RANGE[1]
-                                          for i in (2, 4)):
+    highest = RATIO_RANGE[1] if cap is None else RATIO_KINK
+    if min(multipliers) <= 0.0 or not all(RATIO_RANGE[0] <= z[i] <= highest for i in (2, 4)):
         return None
     h_a, h_d = math.exp(z[1]), math.exp(z[3])
-    duration = h_a + h_d
+    cruise = distance * math.exp(-z[0]) - z[2] * h_a - z[4] * h_d
+    if cruise < -SETTLED * (h_a + h_d):
+        return None
+    duration = h_a + h_d + max(cruise, 0.0)
     return Shape(h_a / duration, h_d / duration, z[2], z[4]), duration
 
 
@@ -142,10 +150,9 @@ def _solved3(matrix: list, rhs: list) -> Optional[list]:
             (a * (e * r2 - r1 * h) + b * (r1 * g - d * r2) + r0 * (d * h - e * g)) / det]
 
 
-def _active_rows(z: list, terms: tuple, log_bound: float, distance: float
-                 ) -> Optional[list]:
-    """(value, gradient, Hessian as {(i, j): value}) of the three constraints at z, or None
-    where a phase's torque has no inner peak."""
+def _active_rows(z: list, terms: tuple, log_bound: float, third) -> Optional[list]:
+    """(value, gradient, Hessian as {(i, j): value}) of the three constraints at z (the
+    third: third(z)), or None where a phase's torque has no inner peak."""
     u = z[0]
     rows = []
     for phase in (0, 1):
@@ -165,7 +172,7 @@ def _active_rows(z: list, terms: tuple, log_bound: float, distance: float
         rows.append((u + math.log(m) - log_bound, gradient, {
             (i, i): (q * q * peak.qq + q * peak.q) / m - l_x * l_x, (i, i + 1): cross,
             (i + 1, i): cross, (i + 1, i + 1): peak.rr / m - l_r * l_r}))
-    rows.append(_cruise_row(z, distance))
+    rows.append(third(z))
     return rows
 
 

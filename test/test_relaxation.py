@@ -66,11 +66,22 @@ def test_a_decided_plan_is_never_longer_than_the_search_and_meets_every_limit(se
 def test_a_decided_plan_is_never_longer_than_the_wider_search():
     cases = [(0.0, MOVE, Limits.table_one(), MOTOR),
              (0.0, math.radians(300.0), Limits(torque=0.5, voltage=48.0), MOTOR),
-             (0.0, math.radians(20.0), Limits(acceleration=400.0, voltage=24.0), MOTOR)]
+             (0.0, math.radians(20.0), Limits(acceleration=400.0, voltage=24.0), MOTOR),
+             (0.0, MOVE, Limits(velocity=12.0, torque=1.27, voltage=24.0), MOTOR),
+             (0.3, -math.radians(250.0), Limits(velocity=5.0, torque=0.5), MOTOR)]
     for theta0, move, limits, motor in cases:
         assert decided_by_one(theta0, theta0 + move, limits, motor) is not None
         wider = search_minimum_time(theta0, theta0 + move, limits, motor, WIDER_STARTS)
         assert minimum_time(theta0, theta0 + move, limits, motor).t3 <= wider.t3 + GRID
+
+
+def test_a_velocity_cap_with_the_torque_is_decided_with_a_cruise_at_the_cap():
+    limits = Limits(velocity=12.0, torque=1.27)
+    decided = decided_by_one(0.0, MOVE, limits, MOTOR)
+    assert decided is not None and decided.t2 - decided.t1 > 0.01
+    assert decided.peaks(MOTOR).velocity == pytest.approx(12.0, rel=1e-9)
+    assert decided.peaks(MOTOR).torque == pytest.approx(1.27, rel=1e-8)
+    assert abs(decided.t3 - physical_minimum_time(0.0, MOVE, limits, MOTOR).t3) <= GRID
 
 
 def test_a_limit_at_the_decided_plans_own_peak_perturbed_by_ulps_still_plans_it():
