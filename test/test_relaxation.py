@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from cover_sim.random_limits import torque_cases
 from cover_planner import optimal, physical, relaxation
 from cover_planner.limits import Limits
 from cover_planner.motor import MotorParameters
@@ -15,22 +16,6 @@ MOVE = math.radians(120.0)
 MOTOR = MotorParameters()
 #: the nanosecond grid moves a shape's exact shortest time by up to a nanosecond or two
 GRID = 2e-9
-
-
-def random_cases(count, seed):
-    """(theta0, move, limits, motor): a torque and a voltage limit, sometimes a velocity or
-    an acceleration limit too, on random motors (damping up to 1e-3 N m s)."""
-    rng = np.random.default_rng(seed)
-    for _ in range(count):
-        motor = MotorParameters(10 ** rng.uniform(-0.3, 0.7), 10 ** rng.uniform(-2.5, -1.0),
-                                10 ** rng.uniform(-4.0, -2.0), 10 ** rng.uniform(-6.0, -3.0))
-        limits = {'torque': 10 ** rng.uniform(-1.0, 0.7), 'voltage': 10 ** rng.uniform(0.7, 2.0)}
-        if rng.random() < 0.3:
-            limits['velocity'] = 10 ** rng.uniform(0.5, 2.0)
-        if rng.random() < 0.3:
-            limits['acceleration'] = 10 ** rng.uniform(2.0, 3.5)
-        move = rng.choice((-1.0, 1.0)) * math.radians(rng.uniform(5.0, 360.0))
-        yield rng.uniform(-3.0, 3.0), move, Limits(**limits), motor
 
 
 def test_table_one_is_decided_by_the_torque_as_the_search_decides_it():
@@ -54,7 +39,7 @@ def test_the_torques_newton_finds_the_searchs_shape_under_torque_alone():
 @pytest.mark.parametrize('seed', [1, 2])
 def test_a_decided_plan_is_never_longer_than_the_search_and_meets_every_limit(seed):
     decided = 0
-    for theta0, move, limits, motor in random_cases(40, seed):
+    for theta0, move, limits, motor in torque_cases(40, seed):
         profile = minimum_time(theta0, theta0 + move, limits, motor)
         searched = physical_minimum_time(theta0, theta0 + move, limits, motor)
         assert fits(profile, limits, motor)
