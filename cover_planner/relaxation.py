@@ -1,8 +1,8 @@
-"""Min-time where one limit alone decides it: no search.
+"""Min-time where one limit, or the torque and a velocity cap, decide it: no search.
 
-The shortest time under one of the limits alone bounds the shortest time under all of them
+The shortest time under some of the limits bounds the shortest time under all of them
 from below. So where the profile it gives meets every other limit too, that profile is the
-answer. Two limits have that shortest time without a search:
+answer. Three such relaxations have their shortest time without a search:
 
 - acceleration: the closed-form optimum (optimal.py) at t3 = sqrt(5.76 |d| / A), since no
   member has a lower peak acceleration at any duration;
@@ -15,10 +15,11 @@ answer. Two limits have that shortest time without a search:
   the multipliers are positive, the Lagrangian curves up on the constraints' tangent plane,
   and the ratios are within the family's range; and optimal.decided_by_one that the
   shape's exact shortest time under the torque (every branch of its peaks) is the
-  duration Newton's method found.
+  duration Newton's method found;
+- torque and a velocity cap: the same Newton with a11 at the cap and a cruise left.
 
 optimal.minimum_time tries these before its search, which decides wherever another limit
-binds (voltage, velocity, jerk) or these checks fail.
+binds (voltage, jerk, a velocity cap without a torque limit) or these checks fail.
 """
 from __future__ import annotations
 
@@ -31,7 +32,6 @@ from cover_planner.phase_limits import branch_curvature, inner_extrema, limit_te
 
 #: torque_limited_shape is tried while f t3 / J is at most this
 DAMPING_REACH = 0.05
-#: Newton steps at most, and the step (in every variable) that has converged
 #: Newton steps at most, and a step this small: it leaves an error near its square (the
 #: convergence is quadratic), which the exact shortest time of the shape then settles
 MAX_STEPS = 12
