@@ -524,11 +524,12 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
 
 def physical_minimum_time(theta0: float, theta3: float, limits: Limits,
                           motor: MotorParameters) -> Profile:
-    """minimum_time's search: physical.fastest from MIN_TIME_STARTS, and
-    JERK_LIMITED_SHAPE where a jerk limit is set (every limit an explicit peak of one
-    phase, SLSQP in the phases' physical variables), then the exact shortest time of its
-    shape on the nanosecond grid (shortest_duration)."""
-    starts = MIN_TIME_STARTS + (JERK_LIMITED_SHAPE,) * (limits.jerk is not None)
+    """minimum_time's search: physical.fastest from MIN_TIME_STARTS, JERK_LIMITED_SHAPE
+    where a jerk limit is set and LONG_DECELERATION_SHAPE where a voltage limit is (every
+    limit an explicit peak of one phase, SLSQP in the phases' physical variables), then
+    the exact shortest time of its shape on the nanosecond grid (shortest_duration)."""
+    starts = MIN_TIME_STARTS + (JERK_LIMITED_SHAPE,) * (limits.jerk is not None) + \
+        (LONG_DECELERATION_SHAPE,) * (limits.voltage is not None)
     shape, estimate = physical.fastest(physical.problem(theta3 - theta0, limits, motor), starts)
     make = lambda t3: shape.profile(theta0, theta3, t3)  # noqa: E731
     return make(shortest_duration(make, estimate, limits, motor))
@@ -683,6 +684,12 @@ MIN_TIME_STARTS = (OPTIMAL_SHAPE, ASYMMETRIC_SHAPE, NARROW_SHAPE, ACCELERATION_L
 #: there too (without it, 253 deg under velocity, jerk and voltage limits came out 0.47 %
 #: slower than the wider search, bench_family seed 5)
 JERK_LIMITED_SHAPE = Shape(0.15, 0.15, 0.5, 0.5)
+#: where a voltage limit is set, the deceleration can be long and high-ratio, voltage-bound
+#: in braking (ratios 0.70-0.96), a local minimum apart from the torque-bound ratios near
+#: 0.54-0.58 where every other start can end: min-time starts there too (without it, 4 of
+#: 400 random motors and limits came out 0.48-1.05 % slower than the wider search,
+#: cover_sim.random_limits.torque_cases seeds 1-4)
+LONG_DECELERATION_SHAPE = Shape(0.4, 0.5, 0.6, 0.8)
 #: a wider search's extra starts, to check the package's against (bench_family, test_family):
 #: 81 shapes, every combination of widths 0.15, 0.3, 0.5 and ratios 0.45, 0.6, 0.85
 WIDER_STARTS = tuple(Shape(*widths, *ratios)

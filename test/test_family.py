@@ -205,6 +205,40 @@ def test_fixed_time_with_limits_is_never_worse_than_a_free_search(move, limits, 
     assert found.peaks(MOTOR).acceleration <= oracle * (1 + 1e-4)
 
 
+#: random motors and limits (cover_sim.random_limits.torque_cases seeds 1-3) where min-time
+#: without a start at a long, high-ratio deceleration (optimal.LONG_DECELERATION_SHAPE) came
+#: out 0.48-1.05 % slower than the wider search: every start ended with the deceleration
+#: torque-bound near 0.54-0.58, where it is best voltage-bound in braking at 0.70-0.96
+LONG_DECELERATION = [
+    (-1.5929677873442982, 4.312862835820104,
+     Limits(voltage=25.632606497275287, torque=1.5780840926012825),
+     MotorParameters(3.678438181720988, 0.08784350689013096, 0.0012152146680538556,
+                     0.0008010329397713302)),
+    (-0.34789910470347074, 3.154774792629417,
+     Limits(acceleration=1495.899527472489, voltage=16.025009297704766,
+            torque=1.4676292692860775),
+     MotorParameters(3.373032578302054, 0.05016292820556594, 0.00110791418874827,
+                     1.2355616189749307e-05)),
+    (-1.3661991460783314, 2.996643760365858,
+     Limits(velocity=87.6426658943879, voltage=48.810098965584146, torque=1.1941575486892948),
+     MotorParameters(0.5905664691836744, 0.043532417116414604, 0.0009803238801720314,
+                     1.8838054302804286e-05)),
+    (1.5207266775416777, -4.2325075306466715,
+     Limits(acceleration=798.0491522022589, voltage=6.931525013283423,
+            torque=0.18886129397442497),
+     MotorParameters(3.1400530377203584, 0.09328213710101689, 0.0005481318107343324,
+                     3.7634410571813065e-05))]
+
+
+@pytest.mark.parametrize('theta0, move, limits, motor', LONG_DECELERATION)
+def test_min_time_finds_a_long_braking_deceleration(theta0, move, limits, motor):
+    """Within 1e-4 of the wider search (81 more starts), within every limit."""
+    found = minimum_time(theta0, theta0 + move, limits, motor)
+    wider = optimal.search_minimum_time(theta0, theta0 + move, limits, motor, WIDER_STARTS)
+    assert fits(found, limits, motor)
+    assert found.t3 <= wider.t3 * (1 + 1e-4), (found.t3, wider.t3)
+
+
 def test_voltage_binding_min_time_is_asymmetric_and_beats_the_symmetric_family():
     """9 V and Table I torque: the deceleration needs less voltage, so it is shorter."""
     limits = Limits(voltage=9.0, torque=1.27)
