@@ -6,12 +6,14 @@ voltage; or a random subset of all five. The package's answer (optimal.minimum_t
 optimal.best_within_limits at --slack times that shortest time) is compared with the
 shape search (optimal.search_minimum_time for min-time) started from 81 more shapes
 (widths 0.15/0.3/0.5, ratios 0.45/0.6/0.85, each in every ratio box), and its compute
-time is measured.
- Prints the cases where the package
-falls short of the wider search by more than 1e-6 (relative: duration, or peak
-acceleration; no plan at all counts as infinitely short), the largest shortfall, and the
-compute times.
+time is measured. With --motors random the cases are cover_sim.random_limits.torque_cases
+instead: random motors, a torque and a voltage limit, sometimes a velocity or an
+acceleration limit, from a start within 3 rad of zero.
+Prints the cases where the package falls short of the wider search by more than 1e-6
+(relative: duration, or peak acceleration; no plan at all counts as infinitely short), the
+largest shortfall, and the compute times.
 Run: .venv/bin/python bench/bench_family.py [--cases N] [--seed S] [--slack K]
+     [--motors table-one|random]
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from cover_planner.limits import Limits
 from cover_planner.motor import MotorParameters
 from cover_planner.optimal import WIDER_STARTS, best_within_limits, limited_optimum, \
     minimum_time, search_minimum_time
+from cover_sim.random_limits import torque_cases
 
 MOTOR = MotorParameters()
 RANGES = {'velocity': (3.0, 40.0), 'acceleration': (50.0, 1000.0), 'jerk': (1e3, 1e5),
@@ -44,6 +47,13 @@ def random_case(rng: np.random.Generator) -> tuple[float, Limits]:
     return move, Limits(**values)
 
 
+def table_one_cases(count: int, seed: int):
+    """(theta0, move, limits, motor) of random_case, count times, on Table I's motor."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        yield (0.0, *random_case(rng), MOTOR)
+
+
 def shortfall(mine: float, wider: float) -> float:
     return mine / wider - 1.0
 
@@ -54,29 +64,33 @@ def main() -> None:
     parser.add_argument('--seed', type=int, default=1)
     parser.add_argument('--slack', type=float, default=1.05,
                         help='fixed time = slack x the shortest time (default 1.05)')
+    parser.add_argument('--motors', choices=('table-one', 'random'), default='table-one',
+                        help="Table I's motor and this bench's limit kinds (default), or "
+                             "random motors and limits (cover_sim.random_limits)")
     args = parser.parse_args()
-    rng = np.random.default_rng(args.seed)
+    make_cases = table_one_cases if args.motors == 'table-one' else torque_cases
+    cases = make_cases(args.cases, args.seed)
     short = {'min-time': [], 'fixed time': []}
     seconds = {'min-time': [], 'fixed time': []}
-    for _ in range(args.cases):
-        move, limits = random_case(rng)
+    for theta0, move, limits, motor in cases:
+        theta3 = theta0 + move
         started = time.perf_counter()
-        fastest = minimum_time(0.0, move, limits, MOTOR)
+        fastest = minimum_time(theta0, theta3, limits, motor)
         seconds['min-time'].append(time.perf_counter() - started)
-        wider = search_minimum_time(0.0, move, limits, MOTOR, WIDER_STARTS)
+        wider = search_minimum_time(theta0, theta3, limits, motor, WIDER_STARTS)
         short['min-time'].append((shortfall(fastest.t3, wider.t3), move, limits))
         t3 = round(fastest.t3 * args.slack, 6)
         started = time.perf_counter()
-        mine = best_within_limits(0.0, move, t3, limits, MOTOR)
+        mine = best_within_limits(theta0, theta3, t3, limits, motor)
         seconds['fixed time'].append(time.perf_counter() - started)
-        wider = limited_optimum(0.0, move, t3, limits, MOTOR, WIDER_STARTS)[0]
+        wider = limited_optimum(theta0, theta3, t3, limits, motor, WIDER_STARTS)[0]
         # no plan where the shortest time says there is one: an infinite shortfall
-        mine, wider = (math.inf if p is None else p.peaks(MOTOR).acceleration
+        mine, wider = (math.inf if p is None else p.peaks(motor).acceleration
                        for p in (mine, wider))
         short['fixed time'].append((shortfall(mine, wider) if mine < math.inf else math.inf,
                                     move, limits))
-    print(f'{args.cases} random cases, seed {args.seed}, fixed time at {args.slack} x the '
-          f'shortest time; shortfall against 81 more starts')
+    print(f'{args.cases} random cases ({args.motors} motors), seed {args.seed}, fixed time at '
+          f'{args.slack} x the shortest time; shortfall against 81 more starts')
     for mode, rows in short.items():
         worse = [row for row in rows if row[0] > 1e-6]
         times = np.array(seconds[mode]) * 1e3
