@@ -1,0 +1,80 @@
+"""Plans made in cover-system's one process at rest: the controller's longest period then.
+
+cover-system holds the planner, the controller and the sim in one process, so a plan is
+Python beside the controller's thread (the GIL; node_main's switch interval is 0.1 ms). At
+rest a parameter change has the planner plan both rest moves at once, as a request that no
+plan made ahead serves is planned when it comes. Here each is min-time under 9 V and
+1.27 N m, where the voltage binds: the SLSQP search, about 8-13 ms of Python a plan. The
+tuner client sets the planner's max_voltage to 8.9 and 9.0 V in turn every --every s; the
+controller runs at full rate at rest (idle_rate_hz 0, so that its 1 kHz thread runs beside
+the plans: at its default 20 Hz a plan rarely meets a period). The rates client records
+when each voltage command arrives (DDS's reception time): the longest gap between two
+commands in the WINDOW after each set (the plans) against the same window a second later
+(quiet). Machines here are shared and noisy: compare the two kinds within one run.
+Run: scripts/iso env ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python
+     bench/bench_plan_rest.py [--sets 20] [--every 2.0] [--domain 162]
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from cover_sim.deployment import Deployment
+
+PARAMETERS = {'planner': {'min_time': True, 'max_voltage': 9.0, 'max_torque': 1.27},
+              'controller': {'idle_rate_hz': 0.0}}
+VOLTAGES = (8.9, 9.0)  # V: what the tuner sets in turn (each a change)
+#: s after a set that hold its plans (two searches, ~20 ms), and where the quiet window starts
+WINDOW, QUIET_AFTER = 0.2, 1.0
+
+
+def longest_gap(times: list[float], start: float) -> float:
+    """The longest gap between arrivals within [start, start + WINDOW], in s."""
+    inside = [t for t in times if start <= t <= start + WINDOW]
+    return max((b - a for a, b in zip(inside, inside[1:])), default=float('nan'))
+
+
+def row(kind: str, gaps: list[float]) -> str:
+    ms = sorted(gap * 1e3 for gap in gaps)
+    return (f'{kind:<24} {len(ms):3d} windows of {WINDOW * 1e3:.0f} ms; longest gap between '
+            f'commands median {statistics.median(ms):.2f} ms, max {ms[-1]:.2f} ms')
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--sets', type=int, default=20)
+    parser.add_argument('--every', type=float, default=2.0, help='s between sets')
+    parser.add_argument('--domain', type=int, default=162)
+    args = parser.parse_args()
+    sets = []
+    with tempfile.TemporaryDirectory() as logs, \
+            Deployment(args.domain, Path(logs), parameters=PARAMETERS) as deployment:
+        deployment.start(system=True)
+        tuner = deployment.start_client('tuner', 'planner')
+        ready = tuner.expect('ready', timeout=60.0)
+        if not (ready and ready['up']):
+            raise RuntimeError(f'the tuner found no parameter services: {ready}')
+        rates = deployment.start_client('rates')
+        rates.send(cmd='record', seconds=(args.sets + 1) * args.every + 1.0)
+        time.sleep(args.every)
+        for index in range(args.sets):
+            tuner.send(cmd='set', node='planner', name='max_voltage',
+                       value=VOLTAGES[index % 2])
+            answer = tuner.expect('set', timeout=30.0)
+            if answer is None or not answer['ok']:
+                raise RuntimeError(f'max_voltage not set: {answer}')
+            sets.append(answer['t_sent'])
+            time.sleep(args.every)
+        commands = rates.expect('rates', timeout=60.0)['commands']
+    print(f'{args.sets} sets of max_voltage every {args.every} s, each planning two min-time '
+          f'moves under 9 V; {len(commands)} commands')
+    print(row('after a set (plans)', [longest_gap(commands, t) for t in sets]))
+    print(row('a second later (quiet)', [longest_gap(commands, t + QUIET_AFTER) for t in sets]))
+
+
+if __name__ == '__main__':
+    main()
