@@ -54,10 +54,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as logs, \
             Deployment(args.domain, Path(logs), parameters=PARAMETERS) as deployment:
         deployment.start(system=True)
-        tuner = deployment.start_client('tuner', 'planner')
-        ready = tuner.expect('ready', timeout=60.0)
-        if not (ready and ready['up']):
-            raise RuntimeError(f'the tuner found no parameter services: {ready}')
+        tuner = deployment.tuner('planner')
         rates = deployment.start_client('rates')
         rates.send(cmd='record', seconds=(args.sets + 1) * args.every + 1.0)
         time.sleep(args.every)

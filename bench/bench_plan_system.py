@@ -65,10 +65,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as logs, \
             Deployment(args.domain, Path(logs), parameters=PARAMETERS) as deployment:
         deployment.start(system=True)
-        tuner = deployment.start_client('tuner', 'planner')
-        ready = tuner.expect('ready', timeout=60.0)
-        if not (ready and ready['up']):
-            raise RuntimeError(f'the tuner found no parameter services: {ready}')
+        tuner = deployment.tuner('planner')
         for index in range(args.rounds):
             # the kinds take turns at opening and closing
             for kind in (('quiet', 'tuned') if index % 2 else ('tuned', 'quiet')):

@@ -306,6 +306,15 @@ class Deployment:
             raise RuntimeError('bystander never received cover/voltage_command')
         return process
 
+    def tuner(self, *nodes: str, timeout: float = 60.0) -> Process:
+        """A parameter client (rqt's, `ros2 param set`'s), ready once those nodes' parameter
+        services are."""
+        process = self.start_client('tuner', *nodes)
+        ready = process.expect('ready', timeout=timeout)
+        if not (ready and ready['up']):
+            raise RuntimeError(f'the tuner found no parameter services: {ready}')
+        return process
+
     def restart_sim(self, timeout: float = 30.0) -> None:
         """A new sim after a kill; returns once the monitor has a sample from it and the
         other nodes have had RESTART_GRACE to match it too."""
