@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from cover_planner.phase import cubic_peak_between, taylor_shift
 from cover_planner.profile import on_time_grid, peak_abs
@@ -16,14 +16,25 @@ from cover_planner.vibration_plan import VibrationSpec, _peak_acceleration, \
 
 MOVE = math.radians(120.0)
 coefficient = st.floats(-100.0, 100.0)
+#: roundings in a Taylor shift of degree <= 5 (15 multiply-adds) and the two evaluations
+#: (5 each), each of which can err by the least subnormal (math.ulp(0.0)) where its result
+#: is subnormal
+SUBNORMAL_ROUNDINGS = 25
 
 
 @given(st.lists(coefficient, min_size=1, max_size=6), st.floats(-2.0, 2.0),
        st.floats(-2.0, 2.0))
+@example([0.0, 5e-324], 1.0, 0.5)  # a fresh clone's CI draw: subnormal coefficients
 def test_taylor_shift_evaluates_the_shifted_polynomial(coeffs, shift, x):
-    scale = sum(abs(c) for c in coeffs) * (1.0 + abs(x) + abs(shift)) ** len(coeffs)
+    growth = (1.0 + abs(x) + abs(shift)) ** len(coeffs)
+    # each rounding errs by a relative epsilon, or below the normal range by up to the least
+    # subnormal (5e-324) whatever the scale, and either grows as the polynomial does: with
+    # subnormal coefficients the relative bound alone underflows to 0 (coefficients
+    # [0, 5e-324] gave 5e-324 and 1e-323)
+    rounding = (1e-12 * sum(abs(c) for c in coeffs) +
+                SUBNORMAL_ROUNDINGS * math.ulp(0.0)) * growth
     assert np.polyval(taylor_shift(coeffs, shift)[::-1], x) == pytest.approx(
-        np.polyval(coeffs[::-1], x + shift), abs=1e-12 * scale)
+        np.polyval(coeffs[::-1], x + shift), abs=rounding)
 
 
 @given(coefficient, coefficient, coefficient, coefficient, st.floats(-1.0, 1.0),
