@@ -567,7 +567,7 @@ def _relaxations(theta0: float, theta3: float, limits: Limits, motor: MotorParam
         # both phases at the acceleration-bound ratio, a11 at the cap (velocity_capped's
         # argument, under J a <= torque): the start where the cap binds as well
         cap, ratio = limits.velocity, ACCELERATION_LIMITED_RATIO
-        width = motor.inertia * cap * _unit_peak(ratio) / torque
+        width = motor.inertia * cap * ACCELERATION_LIMITED_PEAK / torque
         duration = distance / cap + 2.0 * (1.0 - ratio) * width
         if distance / cap > 2.0 * ratio * width:
             starts.append((Limits(velocity=cap, torque=torque),
@@ -674,6 +674,8 @@ ANCHORS = (ASYMMETRIC_SHAPE, NARROW_SHAPE)
 ACCELERATION_LIMITED_RATIO = (14.0 - math.sqrt(6.0)) / 20.0
 ACCELERATION_LIMITED_SHAPE = Shape(0.25, 0.25, ACCELERATION_LIMITED_RATIO,
                                    ACCELERATION_LIMITED_RATIO)
+#: a unit phase's peak |acceleration| at that ratio (_unit_peak): computed once
+ACCELERATION_LIMITED_PEAK = _unit_peak(ACCELERATION_LIMITED_RATIO)
 #: starts the searches run from in their own ratio box only, not moved into every box
 OWN_BOX_STARTS = (ACCELERATION_LIMITED_SHAPE, NARROW_SHAPE)
 #: min-time's starts (physical.fastest): the closed-form optimum, a shorter deceleration,

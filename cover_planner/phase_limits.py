@@ -18,7 +18,7 @@ theorem: the argmax moves with x to second order only).
 """
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
 from cover_planner.phase import unit_roots
 
@@ -100,8 +100,27 @@ def branch_curvature(terms: PeakTerms, q: float, r: float, s: float) -> Curvatur
     """|e| of the branch whose argmax is s (an end, or an extremum of e inside), with its
     derivatives to second order: inside, the argmax moves with (q, r), which adds
     -e_sx e_sy / e_ss (the envelope theorem to second order); e is linear in r."""
+    return _curvature(terms, q, r, peak_polynomials(terms, q, r), s)
+
+
+def largest_inner(terms: PeakTerms, q: float, r: float) -> Optional[Curvature]:
+    """branch_curvature at the largest extremum of |e| inside the phase (None where e has
+    none), its polynomials computed once for every extremum."""
+    polynomials = peak_polynomials(terms, q, r)
+    e0, e1, e2, e3, e4 = polynomials[0]
+    values = [(abs(e0 + s * (e1 + s * (e2 + s * (e3 + s * e4)))), s)
+              for s in _inner(e1, e2, e3, e4)]
+    if not values:
+        return None
+    # the first of equal values, as max over the extrema in order would take
+    return _curvature(terms, q, r, polynomials, max(values, key=lambda v: v[0])[1])
+
+
+def _curvature(terms: PeakTerms, q: float, r: float, polynomials: tuple, s: float
+               ) -> Curvature:
+    """branch_curvature from the branch's polynomials (peak_polynomials)."""
     alpha, beta, gamma = terms
-    (e0, e1, e2, e3, e4), (r0, r1, r2, r3, r4), (q0, q1, q2, q3) = peak_polynomials(terms, q, r)
+    (e0, e1, e2, e3, e4), (r0, r1, r2, r3, r4), (q0, q1, q2, q3) = polynomials
     a1, j1, j2 = 60.0 * r - 24.0, 168.0 - 360.0 * r, 360.0 * r - 180.0
     value = e0 + s * (e1 + s * (e2 + s * (e3 + s * e4)))
     m_q = q0 + s * (q1 + s * (q2 + s * q3))

@@ -28,7 +28,7 @@ from typing import Optional
 
 from cover_planner.family import RATIO_KINK, RATIO_RANGE, Shape
 from cover_planner.motor import MotorParameters
-from cover_planner.phase_limits import branch_curvature, inner_extrema, limit_terms
+from cover_planner.phase_limits import largest_inner, limit_terms
 
 #: torque_limited_shape is tried while f t3 / J is at most this
 DAMPING_REACH = 0.05
@@ -159,11 +159,9 @@ def _active_rows(z: list, terms: tuple, log_bound: float, third) -> Optional[lis
         i = 1 + 2 * phase
         x, r = z[i], z[i + 1]
         q = math.exp(-x)
-        inner = [branch_curvature(terms[phase], q, r, s)
-                 for s in inner_extrema(terms[phase], q, r)]
-        if not inner:
+        peak = largest_inner(terms[phase], q, r)
+        if peak is None:
             return None
-        peak = max(inner, key=lambda c: c.value)
         m = peak.value
         l_x, l_r = -q * peak.q / m, peak.r / m
         gradient = [1.0, 0.0, 0.0, 0.0, 0.0]
