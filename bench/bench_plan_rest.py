@@ -37,10 +37,36 @@ def longest_gap(times: list[float], start: float) -> float:
     return max((b - a for a, b in zip(inside, inside[1:])), default=float('nan'))
 
 
-def row(kind: str, gaps: list[float]) -> str:
+def late_commands(times: list[float], leads: list[float], start: float) -> int:
+    """How many commands within [start, start + WINDOW] arrived after their stamp."""
+    return sum(1 for t, lead in zip(times, leads) if start <= t <= start + WINDOW and lead < 0)
+
+
+def row(kind: str, gaps: list[float], late: list[int]) -> str:
     ms = sorted(gap * 1e3 for gap in gaps)
     return (f'{kind:<24} {len(ms):3d} windows of {WINDOW * 1e3:.0f} ms; longest gap between '
-            f'commands median {statistics.median(ms):.2f} ms, max {ms[-1]:.2f} ms')
+            f'commands median {statistics.median(ms):.2f} ms, max {ms[-1]:.2f} ms; '
+            f'{sum(late)} commands after their stamp')
+
+
+def drive_rows(diagnostics: list[list], sets: list[float]) -> list[str]:
+    """The drive's own figures in each 1 s window of its /diagnostics, those that held a
+    set's plans against the others: the least lead of a command at its arrival (3 ms less
+    the controller's worst lateness, as the drive sees it), and the commands that came after
+    their stamp (commands_late)."""
+    reports = [(t, float(values['least_command_lead_s']), int(values['commands_late']))
+               for t, name, values in diagnostics if name == '/sim']
+    kinds: dict[str, list] = {'with plans': [], 'without': []}
+    for (t, lead, late), (_, _, late_before) in zip(reports[1:], reports):
+        planned = any(t - 1.0 <= s <= t for s in sets)
+        kinds['with plans' if planned else 'without'].append((lead * 1e3, late - late_before))
+    lines = []
+    for kind, windows in kinds.items():
+        leads = sorted(lead for lead, _ in windows)
+        lines.append(f'drive, 1 s windows {kind:<10}: {len(leads):3d}; least command lead '
+                     f'median {statistics.median(leads):.3f} ms, least {leads[0]:.3f} ms; '
+                     f'{sum(n for _, n in windows)} commands late')
+    return lines
 
 
 def main() -> None:
@@ -66,11 +92,14 @@ def main() -> None:
                 raise RuntimeError(f'max_voltage not set: {answer}')
             sets.append(answer['t_sent'])
             time.sleep(args.every)
-        commands = rates.expect('rates', timeout=60.0)['commands']
+        recorded = rates.expect('rates', timeout=60.0)
+    commands, leads = recorded['commands'], recorded['leads']
     print(f'{args.sets} sets of max_voltage every {args.every} s, each planning two min-time '
           f'moves under 9 V; {len(commands)} commands')
-    print(row('after a set (plans)', [longest_gap(commands, t) for t in sets]))
-    print(row('a second later (quiet)', [longest_gap(commands, t + QUIET_AFTER) for t in sets]))
+    for kind, offset in (('after a set (plans)', 0.0), ('a second later (quiet)', QUIET_AFTER)):
+        print(row(kind, [longest_gap(commands, t + offset) for t in sets],
+                  [late_commands(commands, leads, t + offset) for t in sets]))
+    print('\n'.join(drive_rows(recorded['diagnostics'], sets)))
 
 
 if __name__ == '__main__':

@@ -33,7 +33,7 @@ import time
 from typing import Callable
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -42,6 +42,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from cover_planner.codes import Reason, code_of
+from cover_planner.ros import messages
+from cover_planner.ros.diagnostics import QOS as DIAGNOSTICS_QOS, TOPIC as DIAGNOSTICS
 from cover_sim.spin import spin_until
 
 JOINT_STATES = 'joint_states'
@@ -90,6 +92,11 @@ def received(info: dict) -> float:
     return time.monotonic() - (time.time_ns() - info['received_timestamp']) * 1e-9
 
 
+def lead(message: JointState, info: dict) -> float:
+    """s from a command's arrival here (DDS's reception time) to the instant it is for."""
+    return (messages.stamp_ns(message.header.stamp) - info['received_timestamp']) * 1e-9
+
+
 class Window:
     """Everything received between a move request and the end of its settle time."""
 
@@ -128,8 +135,7 @@ class Monitor(Node):
         self.seen['voltage'] += 1
         if self.window is not None and message.effort:
             self.window.voltages.append((received(info), message.effort[0]))
-            stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
-            self.window.leads.append((stamp - info['received_timestamp']) * 1e-9)
+            self.window.leads.append(lead(message, info))
 
     def _on_status(self, message: DiagnosticStatus, info: dict) -> None:
         self.seen['status'] += 1
@@ -270,7 +276,7 @@ def run_bystander() -> None:
 
 def run_rates() -> None:
     node = Node('rates')
-    arrivals: dict[str, list[float]] = {'states': [], 'commands': []}
+    arrivals: dict[str, list] = {'states': [], 'commands': [], 'leads': [], 'diagnostics': []}
     heard = {'states': False, 'commands': False}
     recording = threading.Event()
 
@@ -279,11 +285,21 @@ def run_rates() -> None:
             heard[key] = True
             if recording.is_set():
                 arrivals[key].append(received(info))
+                if key == 'commands':
+                    arrivals['leads'].append(lead(message, info))
         return on_message
+
+    def diagnosed(message: DiagnosticArray, info: dict) -> None:
+        """Every node's /diagnostics figures: (arrival, node, {key: value text})."""
+        if recording.is_set():
+            arrivals['diagnostics'].extend(
+                (received(info), status.name, {kv.key: kv.value for kv in status.values})
+                for status in message.status)
 
     node.create_subscription(JointState, JOINT_STATES, arrived('states'),
                              qos_profile_sensor_data)
     node.create_subscription(JointState, VOLTAGE, arrived('commands'), qos_profile_sensor_data)
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS, diagnosed, DIAGNOSTICS_QOS)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     lines = commands()
@@ -295,7 +311,7 @@ def run_rates() -> None:
         spin_until(executor, lambda: False, command['seconds'], step=0.005)
         recording.clear()
         say(event='rates', t=started, **arrivals)
-        arrivals = {'states': [], 'commands': []}
+        arrivals = {key: [] for key in arrivals}
 
 
 def run_tuner(*nodes: str) -> None:

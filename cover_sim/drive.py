@@ -55,6 +55,7 @@ class Drive:
         self.faults: Counter[Fault] = Counter()
         self.applied = 0
         self.late = 0
+        self.least_lead: Optional[int] = None  # ns from arrival to stamp, least since take
         self._queue: list[tuple[int, int, float]] = []  # (stamp, arrival order, voltage)
         self._received = 0
         self._commanded: Optional[int] = None  # when the last command applied
@@ -84,6 +85,8 @@ class Drive:
             return self._count(Fault.AHEAD)
         if stamp < arrival - self.timeout_ns:
             return self._count(Fault.STALE)
+        lead = stamp - arrival
+        self.least_lead = lead if self.least_lead is None else min(self.least_lead, lead)
         if stamp < arrival:
             self.late += 1
             stamp = arrival
@@ -93,6 +96,13 @@ class Drive:
         self._arrived = arrival
         heapq.heappush(self._queue, (max(stamp, self.time), self._received, voltage))
         return None
+
+    def take_least_lead(self) -> Optional[int]:
+        """The least lead (ns from arrival to stamp; negative: late) of the commands queued
+        since the last call, None if none was; starts a new window. How close the
+        commands come to their instants, before any is late."""
+        least, self.least_lead = self.least_lead, None
+        return least
 
     def reject(self, fault: Fault) -> Fault:
         """A command dropped before it reached the drive (e.g. another joint's name)."""

@@ -50,6 +50,19 @@ def test_a_late_command_applies_on_arrival_and_is_counted():
     assert (d.applied, d.late) == (1, 1)
 
 
+def test_the_least_lead_of_a_window_is_the_closest_command_to_its_instant():
+    d = drive()
+    assert d.take_least_lead() is None  # none came
+    d.submit(1.0, T0 + 5 * MS, T0 + 2 * MS)
+    d.submit(1.0, T0 + 6 * MS, T0 + 5 * MS)  # 1 ms ahead: the closest
+    d.submit(1.0, T0 + 600 * MS, T0 + 7 * MS)  # dropped (too far ahead): not a lead
+    assert d.take_least_lead() == 1 * MS
+    d.submit(1.0, T0 + 8 * MS, T0 + 10 * MS)  # a new window: 2 ms late
+    d.submit(1.0, T0 + 14 * MS, T0 + 11 * MS)
+    assert d.take_least_lead() == -2 * MS
+    assert d.take_least_lead() is None
+
+
 @pytest.mark.parametrize('voltage, stamp, fault', [
     (12.0, T0 + 600 * MS, Fault.AHEAD),     # beyond max_command_lead 0.5 s
     (12.0, T0 - 110 * MS, Fault.STALE),     # older than command_timeout 0.1 s

@@ -32,6 +32,7 @@ class Commander(Node):
                                               messages.NEWEST)
         self.states: list[tuple[int, float, float]] = []
         self.sim_status = None
+        self.least_leads: list[float] = []  # each report's least_command_lead_s
         # every sample kept: the test reads the states around a stamp, at 1 kHz
         self.create_subscription(JointState, messages.JOINT_STATES_TOPIC, self._on_state,
                                  QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE))
@@ -47,6 +48,7 @@ class Commander(Node):
             if status.name == '/sim':
                 self.sim_status = {kv.key: kv.value for kv in status.values}
                 self.sim_status['level'] = status.level[0]
+                self.least_leads.append(float(self.sim_status['least_command_lead_s']))
 
     def now(self):
         return time.time_ns()  # the shared clock: system time, as the sim's
@@ -158,8 +160,11 @@ def test_a_command_applies_at_its_stamp_and_a_late_one_on_arrival_counted(sim):
     assert still and all(v == 0.0 for _, v in still), still
     assert driven and all(v > 0.0 for _, v in driven), (
         process.output()[-3000:], [(t - stamp) * 1e-6 for t, _, _ in node.states[-300:]])
+    reports = len(node.least_leads)
     node.send(0.5, node.now() - 10 * MS)  # 10 ms late: applies on arrival
     node.send(0.0, node.now() + 5 * MS)
     change = increase(before, counts(status_after(node)))
     assert (change['commands_applied'], change['commands_late'],
             change['commands_dropped']) == (4, 1, 0), change
+    # the report whose second held it says how late it came: 10 ms and its delivery
+    assert -0.1 < min(node.least_leads[reports:]) <= -0.01, node.least_leads[reports:]
