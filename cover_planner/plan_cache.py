@@ -24,9 +24,19 @@ from typing import Any, Callable, Iterable, Optional
 from cover_planner.plan import PlanRequest, PlanResult, plan
 from cover_planner.trajectory import PointTrajectory
 
+#: what plans a request: its result and, if it succeeded, its points at a sample period
+Planner = Callable[[PlanRequest, float], tuple[PlanResult, Optional[PointTrajectory]]]
+
 #: a start this close to a rest position (rad) is served with the plan from there; the
 #: controller accepts a first point up to its start_tolerance (0.02 rad) away
 REST_TOLERANCE = 1e-4
+
+
+def plan_points(request: PlanRequest, sample_period: float = 0.0) -> tuple[
+        PlanResult, Optional[PointTrajectory]]:
+    """plan(), and the points to publish if it succeeded (a Planner)."""
+    result = plan(request)
+    return result, result.points(sample_period) if result.ok else None
 
 
 @dataclass(frozen=True)
@@ -45,7 +55,7 @@ class PlanCache:
     ahead; everything else planned on demand."""
 
     def __init__(self, tolerance: float = REST_TOLERANCE,
-                 planner: Callable[[PlanRequest], PlanResult] = plan,
+                 planner: Planner = plan_points,
                  render: Optional[Callable[[PointTrajectory, str], Any]] = None) -> None:
         self.tolerance = tolerance
         self._planner = planner
@@ -107,10 +117,9 @@ class PlanCache:
         return planned
 
     def _plan(self, request: PlanRequest, sample_period: float, joint_name: str) -> Planned:
-        result = self._planner(request)
-        if not result.ok:
+        result, points = self._planner(request, sample_period)
+        if points is None:
             return Planned(result, None)
-        points = result.points(sample_period)
         return Planned(result, points,
                        self._render(points, joint_name) if self._render else None)
 

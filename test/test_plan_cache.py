@@ -5,20 +5,21 @@ import pytest
 
 from cover_planner.limits import Limits
 from cover_planner.plan import PlanRequest, plan
-from cover_planner.plan_cache import REST_TOLERANCE, PlanCache, Settling, rest_moves
+from cover_planner.plan_cache import REST_TOLERANCE, PlanCache, Settling, plan_points, \
+    rest_moves
 
 OPEN = math.radians(120.0)
 
 
 class Counting:
-    """plan(), counting its calls."""
+    """plan_points(), counting its calls."""
 
     def __init__(self):
         self.calls = 0
 
-    def __call__(self, request):
+    def __call__(self, request, sample_period):
         self.calls += 1
-        return plan(request)
+        return plan_points(request, sample_period)
 
 
 def prepared(limits=Limits(), min_time=False):

@@ -54,7 +54,8 @@ def system():
                       parameter_overrides=[Parameter('min_time', value=True)])
     calls = []
     plan = planner._plans._planner
-    planner._plans._planner = lambda request: calls.append(request) or plan(request)
+    planner._plans._planner = lambda request, period: (calls.append(request) or
+                                                       plan(request, period))
     planner._publisher.publish = lambda message: None
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(planner)

@@ -31,7 +31,8 @@ from cover_planner.parameters import JOINT_NAME, LIMITS, MAX_POSITION, MIN_POSIT
     MODE_DAMPING, MODE_FREQUENCY, MODE_LEVER, MOTOR_GAIN, MOTOR_TIME_CONSTANT, Param
 from cover_planner.limits import UNITS, Limits
 from cover_planner.plan import PAPER_B, PAPER_DURATION, Method, PlanRequest
-from cover_planner.plan_cache import PlanCache, rest_moves
+from cover_planner.plan_cache import PlanCache, plan_points, rest_moves
+from cover_planner.plan_worker import PlanWorker
 from cover_planner.ros.polling import Polled, ignore, take_one
 from cover_planner.travel import CLOSED_POSITION, OPEN_POSITION, Refusal, Travel
 from cover_planner.vibration import DEFAULT_FREQUENCY_TOLERANCE, DEFAULT_MAX_RESIDUAL, Mode
@@ -89,11 +90,14 @@ PARAMS = [
 class Planner(Node):
     """Plans from the measured position when asked; one trajectory per accepted request."""
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, worker: bool = False, **kwargs) -> None:
+        """worker: plan in a process of its own (plan_worker), as a planner does that shares
+        its process with the controller's realtime thread (cover-system)."""
         super().__init__('planner', **kwargs)
         self._log = NodeLog(self.get_logger())
         self._admission = Admission()
-        self._plans = PlanCache(render=messages.to_message)
+        self._worker = PlanWorker() if worker else None
+        self._plans = PlanCache(planner=self._worker or plan_points, render=messages.to_message)
         self._plan_ahead = None  # the timer that plans new settings' rest moves ahead
         self._new_settings: tuple = ()  # (values, fixed, looks left) it plans for
         self._rest_watch = None  # the timer that looks for the cover at rest
@@ -118,6 +122,11 @@ class Planner(Node):
         self._diagnostics = Diagnostics(self, self._report, lambda: self.settings['joint_name'])
         self._log.info(f'ready: open {self.settings["open_position"]:.6g} rad, '
                        f'closed {self.settings["closed_position"]:.6g} rad')
+
+    def destroy_node(self) -> None:
+        if self._worker is not None:
+            self._worker.close()
+        super().destroy_node()
 
     def _apply(self, values: dict[str, Any]) -> None:
         """Check new settings (ValueError refuses them), and have the open and close moves
@@ -255,6 +264,8 @@ class Planner(Node):
                   'last_refusal': self._last_refusal,
                   'min_position_rad': self._travel.min_position,
                   'max_position_rad': self._travel.max_position}
+        if self._worker is not None:
+            values['plan_worker_restarts'] = self._worker.restarts
         self._take_joint_states()
         reason, text = self._admission.refusal(self.get_clock().now().nanoseconds)
         if reason in (Reason.NO_FEEDBACK, Reason.STALE_FEEDBACK):
