@@ -169,9 +169,10 @@ def test_an_exception_in_the_worker_is_sent_back_to_be_raised_there(monkeypatch)
 
 
 def children(pid: int) -> list[int]:
-    """The processes pid started, from any of its threads."""
+    """The live processes pid started, from any of its threads (not one ended and not yet
+    reaped: a worker killed stays a zombie until the planner replaces it)."""
     return [int(child) for task in Path(f'/proc/{pid}/task').iterdir()
-            for child in (task / 'children').read_text().split()]
+            for child in (task / 'children').read_text().split() if not _zombie(int(child))]
 
 
 def wait_for(condition, within: float):

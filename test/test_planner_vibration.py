@@ -55,7 +55,8 @@ def test_parameter_change_returns_before_planning_and_the_rest_moves_are_planned
     it without planning again."""
     calls = []
     plan = planner._plans._planner
-    planner._plans._planner = lambda request: calls.append(request) or plan(request)
+    planner._plans._planner = lambda request, period: (calls.append(request) or
+                                                       plan(request, period))
     assert planner.set_parameters([Parameter('mode_frequency', value=30.0)])[0].successful
     assert calls == []
     executor = rclpy.executors.SingleThreadedExecutor(context=planner.context)
