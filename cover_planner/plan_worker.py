@@ -9,6 +9,8 @@ the same code, so the same request gets the same plan to the bit.
 
 A worker that dies (SIGKILL, out of memory) or does not answer within `timeout` is ended
 and a new one started; the request it held is planned here, so no request is lost to it.
+Where the system refuses a new process (no processes or file descriptors left) requests
+are planned here, and a worker is tried again at the next.
 Until a new worker has imported the planner (~0.7 s) requests are planned here too,
 rather than wait for it. The worker ends when its socket closes: with this process, even
 one SIGKILLed. Pure Python, no ROS.
@@ -55,19 +57,23 @@ class PlanWorker:
             raise ValueError(f'timeout must be > 0 s, got {timeout!r}')
         self.timeout = timeout
         self.restarts = 0  # workers replaced after a death or a stall
+        self.start_failures = 0  # workers the system refused to start (EAGAIN, EMFILE, ...)
+        self._closed = False
         self._process: Optional[subprocess.Popen] = None
         self._start()
 
     @property
     def pid(self) -> Optional[int]:
-        """The worker's process id (None once closed)."""
+        """The worker's process id; None once closed, or while none could be started."""
         return None if self._process is None else self._process.pid
 
     def __call__(self, request: PlanRequest, sample_period: float = 0.0) -> tuple[
             PlanResult, Optional[PointTrajectory]]:
-        """The worker's plan_points; planned here if the worker failed it."""
-        if self._process is None:
+        """The worker's plan_points; planned here if the worker failed it or has none."""
+        if self._closed:
             raise RuntimeError('the plan worker is closed')
+        if self._process is None:
+            self._start()  # the last start failed: meanwhile, every request plans here
         if not self.ready():
             return plan_points(request, sample_period)
         try:
@@ -85,7 +91,7 @@ class PlanWorker:
     def ready(self, timeout: float = 0.0) -> bool:
         """Whether the worker can plan, waiting up to timeout s for it to say so (one found
         dead is replaced)."""
-        if not self._ready:
+        if not self._ready and self._process is not None:
             try:
                 self._ready = self._pipe.poll(timeout) and self._pipe.recv() == READY
             except (OSError, EOFError):
@@ -94,6 +100,7 @@ class PlanWorker:
 
     def close(self) -> None:
         """End the worker."""
+        self._closed = True
         if self._process is not None:
             self._pipe.close()  # the worker reads end-of-file and returns
             try:
@@ -103,13 +110,26 @@ class PlanWorker:
             self._end()
 
     def _start(self) -> None:
+        """A new worker; none (and one more start failure) where the system refuses it."""
         self._ready = False
-        self._pipe, child = Pipe()
-        # a session of its own: Ctrl-C in a terminal is for this process, which ends it
-        self._process = subprocess.Popen([sys.executable, '-c', _BOOT, str(child.fileno())],
-                                         pass_fds=(child.fileno(),), start_new_session=True)
-        child.close()  # the worker holds the only other end: its end-of-file is ours closing
-        self._pipe.send(sys.path)
+        try:
+            self._pipe, child = Pipe()
+        except OSError:
+            self.start_failures += 1
+            return
+        try:
+            # a session of its own: Ctrl-C in a terminal is for this process, which ends it
+            self._process = subprocess.Popen(
+                [sys.executable, '-c', _BOOT, str(child.fileno())],
+                pass_fds=(child.fileno(),), start_new_session=True)
+            self._pipe.send(sys.path)
+        except OSError:
+            self.start_failures += 1
+            self._pipe.close()
+            if self._process is not None:
+                self._end()
+        finally:
+            child.close()  # the worker holds the only other end: its end-of-file is ours
 
     def _replace(self) -> None:
         self.restarts += 1

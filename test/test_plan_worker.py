@@ -125,6 +125,24 @@ def test_close_ends_the_worker_and_a_closed_worker_refuses_to_plan():
         made(REQUESTS[0])
 
 
+@pytest.mark.ros
+def test_a_worker_the_system_refuses_to_start_leaves_every_request_planned_here(monkeypatch):
+    def refused(*args, **kwargs):
+        raise BlockingIOError(11, 'Resource temporarily unavailable')  # fork's EAGAIN
+
+    monkeypatch.setattr(plan_worker.subprocess, 'Popen', refused)
+    made = PlanWorker()
+    try:
+        assert made.pid is None and not made.ready()
+        assert same(made(REQUESTS[1]), REQUESTS[1]) and made.start_failures == 2
+        monkeypatch.undo()  # processes to be had again: the next request starts a worker
+        assert same(made(REQUESTS[0]), REQUESTS[0]) and made.pid is not None
+        assert made.ready(READY_S) and same(made(REQUESTS[1]), REQUESTS[1])
+        assert made.start_failures == 2 and made.restarts == 0
+    finally:
+        made.close()
+
+
 @pytest.mark.parametrize('timeout', [0.0, -1.0, float('nan')])
 def test_a_timeout_that_is_not_positive_is_refused(timeout):
     with pytest.raises(ValueError, match='timeout'):

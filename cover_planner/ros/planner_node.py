@@ -265,6 +265,7 @@ class Planner(Node):
                   'min_position_rad': self._travel.min_position,
                   'max_position_rad': self._travel.max_position}
         if self._worker is not None:
+            values['plan_worker_running'] = self._worker.pid is not None
             values['plan_worker_restarts'] = self._worker.restarts
         self._take_joint_states()
         reason, text = self._admission.refusal(self.get_clock().now().nanoseconds)
