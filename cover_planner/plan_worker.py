@@ -17,6 +17,7 @@ one SIGKILLed. Pure Python, no ROS.
 """
 from __future__ import annotations
 
+import gc
 import subprocess
 import sys
 from multiprocessing.connection import Connection, Pipe
@@ -146,6 +147,8 @@ class PlanWorker:
 
 def serve(pipe: Connection) -> None:
     """The worker: plan each request that comes, until the socket closes."""
+    # as node_main.run does: collections no longer walk the ~60,000 objects of the imports
+    gc.freeze()
     try:
         pipe.send(READY)
         while True:
