@@ -1,16 +1,20 @@
-"""Plans made in cover-system's one process at rest: the controller's longest period then.
+"""Plans made in cover-system's one process at rest: how close the controller's commands
+then come to their instants, at the drive.
 
-cover-system holds the planner, the controller and the sim in one process, so a plan is
-Python beside the controller's thread (the GIL; node_main's switch interval is 0.1 ms). At
-rest a parameter change has the planner plan both rest moves at once, as a request that no
-plan made ahead serves is planned when it comes. Here each is min-time under 9 V and
-1.27 N m, where the voltage binds: the SLSQP search, about 8-13 ms of Python a plan. The
-tuner client sets the planner's max_voltage to 8.9 and 9.0 V in turn every --every s; the
+cover-system holds the planner, the controller and the sim in one process. At rest a
+parameter change has the planner plan both rest moves at once (in its worker process,
+cover_planner.plan_worker, since the worker came). Here each is min-time under 9 V and
+1.27 N m, where the voltage binds: the SLSQP search, about 8-13 ms a plan. The tuner
+client sets the planner's max_voltage to 8.9 and 9.0 V in turn every --every s; the
 controller runs at full rate at rest (idle_rate_hz 0, so that its 1 kHz thread runs beside
 the plans: at its default 20 Hz a plan rarely meets a period). The rates client records
-when each voltage command arrives (DDS's reception time): the longest gap between two
-commands in the WINDOW after each set (the plans) against the same window a second later
-(quiet). Machines here are shared and noisy: compare the two kinds within one run.
+/diagnostics and the voltage commands. The figures to go by are the drive's, from the sim's
+/diagnostics each second: the least lead of a command at its arrival
+(least_command_lead_s) and the commands late, in the 1 s windows that held a set's plans
+against the others. Also printed, the longest gap between commands as the client received
+them in the WINDOW after each set against the same window a second later: that is the
+client's reception too, which the machine's load delays (doc/performance.md). Machines here
+are shared and noisy: compare the kinds within one run.
 Run: scripts/iso env ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python
      bench/bench_plan_rest.py [--sets 20] [--every 2.0] [--domain 162]
 """

@@ -5,7 +5,7 @@ import pytest
 from cover_planner.motor import MotorParameters
 from cover_planner.phase import phase_peaks
 from cover_planner.phase_limits import branch_curvature, branch_gradients, inner_extrema, \
-    limit_terms
+    largest_inner, limit_terms
 
 MOTOR = MotorParameters()
 NAMES = ('velocity', 'acceleration', 'jerk', 'voltage', 'torque')
@@ -72,3 +72,17 @@ def test_an_inner_branch_has_its_curvature(ratio, sign, name):
         for mine, differenced in pairs:
             assert mine == pytest.approx(differenced,
                                          abs=1e-3 * max(abs(differenced), found.value))
+
+
+@pytest.mark.parametrize('ratio', [0.4, 0.5, 0.55, 0.58, 0.6, 0.62, 0.7, 0.85, 1.0])
+@pytest.mark.parametrize('sign', [1.0, -1.0])
+@pytest.mark.parametrize('name', NAMES)
+@pytest.mark.parametrize('width', [0.07, 0.4, 0.01])
+def test_the_largest_inner_branch_is_the_largest_of_every_inner_extremum(ratio, sign, name,
+                                                                         width):
+    """largest_inner, which builds the polynomials once, is branch_curvature at the inner
+    extremum of largest |e| (the first of equal ones), to the bit; None where e has none."""
+    terms, q = limit_terms(name, sign, MOTOR), 1.0 / width
+    inner = [branch_curvature(terms, q, ratio, s) for s in inner_extrema(terms, q, ratio)]
+    expected = max(inner, key=lambda c: c.value) if inner else None
+    assert largest_inner(terms, q, ratio) == expected
