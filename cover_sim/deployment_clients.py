@@ -46,9 +46,8 @@ from cover_planner.ros import messages
 from cover_planner.ros.diagnostics import QOS as DIAGNOSTICS_QOS, TOPIC as DIAGNOSTICS
 from cover_sim.spin import spin_until
 
-JOINT_STATES = 'joint_states'
-VOLTAGE = 'cover/voltage_command'
-STATUS = 'cover/motion_status'
+JOINT_STATES, VOLTAGE, STATUS = \
+    messages.JOINT_STATES_TOPIC, messages.VOLTAGE_TOPIC, messages.STATUS_TOPIC
 # transient local to get the status on joining; depth 10 so that `moving` is not
 # overwritten by the terminal status before this process takes it
 STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,

@@ -17,11 +17,10 @@ from collections import Counter
 from enum import Enum
 from typing import Optional
 
-from cover_planner.control import REST_DWELL_NS, REST_SPEED
+from cover_planner.control import NS, REST_DWELL_NS, REST_SPEED
 from cover_planner.parameters import COMMAND_TIMEOUT
 from cover_planner.plant import Plant
 
-NS = 1e-9
 #: below this (rad/s^2) the held voltage balances the load: the motor will not start moving
 REST_ACCELERATION = 1e-2
 #: below this (m) the cover's tip no longer rings (1/500 of the paper's 5 um)

@@ -34,11 +34,11 @@ from cover_planner.parameters import COMMAND_TIMEOUT, IDLE_RATE_HZ, JOINT_NAME, 
 from cover_planner.plant import Plant
 from cover_planner.codes import Level
 from cover_planner.control import PeriodGrid
-from cover_planner.ros.diagnostics import Diagnostics, Report
+from cover_planner.ros.diagnostics import Diagnostics, Report, seconds
 from cover_planner.ros.polling import MessageWake, Polled, RealtimeLoop, Wakeup, ignore, \
     take_all
 from cover_planner.vibration import Mode
-from cover_sim.drive import DROPPED, NS, Drive, Fault
+from cover_sim.drive import DROPPED, Drive, Fault
 
 PARAMS = [
     JOINT_NAME.described('joint name in joint_states'),
@@ -245,7 +245,7 @@ class Sim(Node):
                       'rate_hz': self.settings['idle_rate_hz'] if resting else
                       self.settings['rate_hz'],
                       'commands_applied': drive.applied, 'commands_late': drive.late,
-                      'least_command_lead_s': _seconds(drive.take_least_lead()),
+                      'least_command_lead_s': seconds(drive.take_least_lead()),
                       'commands_dropped': sum(faults.get(f, 0) for f in DROPPED),
                       **{f'dropped_{f.value}': faults.get(f, 0) for f in DROPPED},
                       'commands_clamped': faults.get(Fault.CLAMPED, 0),
@@ -308,11 +308,6 @@ class Sim(Node):
         elif not flexible and self._tip is not None:
             self.destroy_publisher(self._tip)
             self._tip = None
-
-
-def _seconds(ns: Optional[int]) -> float:
-    """ns in s; NaN for none (diagnostics print it as nan)."""
-    return math.nan if ns is None else ns * NS
 
 
 def replant(old: Plant, motor: MotorParameters, mode: Optional[Mode]) -> Plant:

@@ -13,7 +13,6 @@ which the simulated-time sim advances one step per command (stamped now).
 """
 from __future__ import annotations
 
-import math
 import threading
 import time
 from typing import Any
@@ -35,7 +34,7 @@ from cover_planner.parameters import IDLE_RATE_HZ, JOINT_NAME, MAX_POSITION, MIN
     MOTOR_GAIN, MOTOR_TIME_CONSTANT, RATE_HZ, SUPPLY_VOLTAGE, THREAD_PRIORITY, Param
 from cover_planner.pid import PidGains
 from cover_planner.travel import Travel
-from cover_planner.ros.diagnostics import Diagnostics, Report
+from cover_planner.ros.diagnostics import Diagnostics, Report, seconds
 from cover_planner.ros.outbox import Outbox
 from cover_planner.ros.polling import Polled, RealtimeLoop, ignore, take_all
 
@@ -250,8 +249,7 @@ class Controller(Node):
                 'periods': stats.periods, 'late_periods': stats.late,
                 'missed_periods': stats.missed,
                 'worst_lateness_s': lateness * NS, 'worst_feedback_age_s': age * NS,
-                'feedback_age_s': math.nan if stats.feedback_age is None else
-                stats.feedback_age * NS,
+                'feedback_age_s': seconds(stats.feedback_age),
             }
         if self._simulated:
             return Report(Level.OK, f'simulated time, {law.state}', {'state': law.state})

@@ -7,13 +7,14 @@ and its figures as key/values. rqt_robot_monitor and diagnostic_aggregator read 
 from __future__ import annotations
 
 import math
-from typing import Callable, NamedTuple
+from typing import Callable, NamedTuple, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from cover_planner.codes import Level
+from cover_planner.control import NS
 
 TOPIC = '/diagnostics'
 #: diagnostic_updater's publisher: reliable, volatile, depth 10
@@ -27,6 +28,11 @@ class Report(NamedTuple):
     level: Level
     message: str
     values: dict[str, object]
+
+
+def seconds(ns: Optional[int]) -> float:
+    """A time in ns as a value in s; NaN for none (value_text prints it as nan)."""
+    return math.nan if ns is None else ns * NS
 
 
 def value_text(value: object) -> str:
