@@ -11,10 +11,12 @@ the plans: at its default 20 Hz a plan rarely meets a period). The rates client 
 /diagnostics and the voltage commands. The figures to go by are the drive's, from the sim's
 /diagnostics each second: the least lead of a command at its arrival
 (least_command_lead_s) and the commands late, in the 1 s windows that held a set's plans
-against the others. Also printed, the longest gap between commands as the client received
-them in the WINDOW after each set against the same window a second later: that is the
-client's reception too, which the machine's load delays (doc/performance.md). Machines here
-are shared and noisy: compare the kinds within one run.
+against the others; and the controller's, from its /diagnostics: its worst lateness
+(worst_lateness_s, its latest wake after a grid instant) and its late periods. Also
+printed, the longest gap between commands as the client received them in the WINDOW after
+each set against the same window a second later: that is the client's reception too, which
+the machine's load delays (doc/performance.md). Machines here are shared and noisy: compare
+the kinds within one run.
 Run: scripts/iso env ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python
      bench/bench_plan_rest.py [--sets 20] [--every 2.0] [--domain 162]
 """
@@ -53,23 +55,44 @@ def row(kind: str, gaps: list[float], late: list[int]) -> str:
             f'{sum(late)} commands after their stamp')
 
 
+def windows(diagnostics: list[list], node: str, sets: list[float]) -> dict[str, list]:
+    """A node's /diagnostics values, one per 1 s window, as (values, the window before's
+    values), split into the windows that held a set's plans and the others."""
+    reports = [(t, values) for t, name, values in diagnostics if name == node]
+    kinds: dict[str, list] = {'with plans': [], 'without': []}
+    for (t, values), (_, before) in zip(reports[1:], reports):
+        planned = any(t - 1.0 <= s <= t for s in sets)
+        kinds['with plans' if planned else 'without'].append((values, before))
+    return kinds
+
+
 def drive_rows(diagnostics: list[list], sets: list[float]) -> list[str]:
     """The drive's own figures in each 1 s window of its /diagnostics, those that held a
     set's plans against the others: the least lead of a command at its arrival (3 ms less
     the controller's worst lateness, as the drive sees it), and the commands that came after
     their stamp (commands_late)."""
-    reports = [(t, float(values['least_command_lead_s']), int(values['commands_late']))
-               for t, name, values in diagnostics if name == '/sim']
-    kinds: dict[str, list] = {'with plans': [], 'without': []}
-    for (t, lead, late), (_, _, late_before) in zip(reports[1:], reports):
-        planned = any(t - 1.0 <= s <= t for s in sets)
-        kinds['with plans' if planned else 'without'].append((lead * 1e3, late - late_before))
     lines = []
-    for kind, windows in kinds.items():
-        leads = sorted(lead for lead, _ in windows)
+    for kind, reports in windows(diagnostics, '/sim', sets).items():
+        leads = sorted(float(values['least_command_lead_s']) * 1e3 for values, _ in reports)
+        late = sum(int(values['commands_late']) - int(before['commands_late'])
+                   for values, before in reports)
         lines.append(f'drive, 1 s windows {kind:<10}: {len(leads):3d}; least command lead '
                      f'median {statistics.median(leads):.3f} ms, least {leads[0]:.3f} ms; '
-                     f'{sum(n for _, n in windows)} commands late')
+                     f'{late} commands late')
+    return lines
+
+
+def controller_rows(diagnostics: list[list], sets: list[float]) -> list[str]:
+    """The controller's own worst period in each 1 s window (worst_lateness_s: its latest
+    wake after a grid instant), and its late periods, with plans against without."""
+    lines = []
+    for kind, reports in windows(diagnostics, '/controller', sets).items():
+        worst = sorted(float(values['worst_lateness_s']) * 1e3 for values, _ in reports)
+        late = sum(int(values['late_periods']) - int(before['late_periods'])
+                   for values, before in reports)
+        lines.append(f'controller, 1 s windows {kind:<10}: {len(worst):3d}; worst lateness '
+                     f'median {statistics.median(worst):.3f} ms, max {worst[-1]:.3f} ms; '
+                     f'{late} periods late')
     return lines
 
 
@@ -103,7 +126,8 @@ def main() -> None:
     for kind, offset in (('after a set (plans)', 0.0), ('a second later (quiet)', QUIET_AFTER)):
         print(row(kind, [longest_gap(commands, t + offset) for t in sets],
                   [late_commands(commands, leads, t + offset) for t in sets]))
-    print('\n'.join(drive_rows(recorded['diagnostics'], sets)))
+    print('\n'.join(drive_rows(recorded['diagnostics'], sets) +
+                    controller_rows(recorded['diagnostics'], sets)))
 
 
 if __name__ == '__main__':

@@ -536,6 +536,7 @@ class PeriodGrid:
 class PeriodStats:
     """The controller's period statistics (/diagnostics); times in ns."""
 
+    # at full rate: in motion, and at rest where idle_rate_hz is 0
     periods: int = 0  # grid periods whose voltage was computed before its instant
     late: int = 0  # computed more than a period after its grid instant (the next had come)
     missed: int = 0  # its instant had passed when the controller woke: not sent
@@ -590,7 +591,8 @@ class CommandSchedule:
         instants = self.grid.due(now)
         if not instants:
             return []
-        self._measure(now, instants, resting)
+        idle = self.idle_period_ns
+        self._measure(now, instants, idle > 0)
         lead, period, commands = self.lead_ns, self.grid.period_ns, []
         if resting:
             instants = instants[-1:]
@@ -602,17 +604,16 @@ class CommandSchedule:
             commands.append((now, law.tick(now, now, True)))
         if not resting:
             self.stats.missed += len(instants) - len(commands)
-        idle = self.idle_period_ns
         if idle:
             self.grid.rest_until(now + idle)
         return commands
 
-    def _measure(self, now: int, instants: list[int], resting: bool) -> None:
+    def _measure(self, now: int, instants: list[int], at_idle_rate: bool) -> None:
         stats, sample = self.stats, self.law.feedback_sample
         if sample is not None:
             stats.feedback_age = now - sample.stamp
             stats.worst_feedback_age = max(stats.worst_feedback_age, stats.feedback_age)
-        if resting:
+        if at_idle_rate:  # the grid's instants between idle wakes are skipped on purpose
             return
         period = self.grid.period_ns
         stats.periods += len(instants)

@@ -308,6 +308,24 @@ def test_a_stall_longer_than_the_lead_counts_the_missed_periods():
     assert loop.schedule.stats.missed == 10 - 3 + 1
 
 
+def test_at_rest_at_full_rate_the_periods_are_measured_and_at_the_idle_rate_they_are_not():
+    """worst_lateness_s and periods (/diagnostics) cover the periods served at full rate: in
+    motion, and at rest where idle_rate_hz is 0, so that a stall at rest shows there too."""
+    for idle_rate_hz, rest_periods in ((0.0, 400), (50.0, 0)):
+        loop = StampedLoop(lead=0.003, jitter=0, idle_rate_hz=idle_rate_hz)
+        loop.move(periods=1100)  # the move ends near period 400, the rest settles by 1000
+        assert loop.law.resting()
+        stats = loop.schedule.stats
+        stats.take_window()
+        before = stats.periods
+        for k in range(1100, 1500):
+            if not 1200 <= k < 1205:  # a 5 ms stall at rest
+                loop.wake(T0 + k * MS)
+        lateness, _ = stats.take_window()
+        assert stats.periods - before == rest_periods
+        assert (lateness >= 5 * MS) == (idle_rate_hz == 0.0), lateness
+
+
 def test_at_rest_the_controller_wakes_at_idle_rate_and_a_trajectory_brings_full_rate_back():
     loop = StampedLoop(lead=0.003, jitter=0, idle_rate_hz=50.0)
     loop.move(periods=1500)
