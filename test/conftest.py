@@ -29,7 +29,7 @@ ROS_MODULES = {
     'test_deployment', 'test_faults', 'test_feedback_faults', 'test_fuzz', 'test_hostile',
     'test_identify_loop', 'test_identify_motor_loop', 'test_loop_failure', 'test_node_log',
     'test_packaging', 'test_planner_rest', 'test_planner_vibration', 'test_processes',
-    'test_record', 'test_sim_mode', 'test_sim_node', 'test_soak', 'test_stamped',
+    'test_record', 'test_rest_wake', 'test_sim_mode', 'test_sim_node', 'test_soak', 'test_stamped',
     'test_vibration_corners', 'test_vibration_loop',
 }
 

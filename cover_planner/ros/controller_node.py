@@ -5,11 +5,12 @@ runs on a thread of its own that sleeps until the next instant of a fixed
 grid (control.CommandSchedule), and joint_states is read from its queue once
 per period (polling.Polled), so no executor callback runs at 1 kHz; each
 period's voltage is computed for grid + command_lead and published stamped
-with that instant. At rest it wakes at idle_rate_hz (and at once on a
-trajectory): a cover that starts to move is noticed within one idle period,
-whatever the rate of joint_states. Services, parameters and trajectories go through
-the executor as usual. With use_sim_time the period is a ROS timer on /clock,
-which the simulated-time sim advances one step per command (stamped now).
+with that instant. At rest it wakes at idle_rate_hz, at once on a
+trajectory, and on each joint_states message: one that shows the cover moving
+brings full rate back within a period of its arrival. Services, parameters
+and trajectories go through the executor as usual. With use_sim_time the
+period is a ROS timer on /clock, which the simulated-time sim advances one step
+per command (stamped now).
 """
 from __future__ import annotations
 
@@ -36,7 +37,8 @@ from cover_planner.pid import PidGains
 from cover_planner.travel import Travel
 from cover_planner.ros.diagnostics import Diagnostics, Report, seconds
 from cover_planner.ros.outbox import Outbox
-from cover_planner.ros.polling import Polled, RealtimeLoop, ignore, take_all
+from cover_planner.ros.polling import MessageWake, Polled, RealtimeLoop, Wakeup, ignore, \
+    take_all
 
 DEFAULT_GAINS = PidGains()
 DEFAULTS = ControlSettings()
@@ -115,7 +117,7 @@ class Controller(Node):
         self._simulated = bool(self.get_parameter('use_sim_time').value)
         self._law = ControlLaw(realtime=not self._simulated, started=time.time_ns())
         self._schedule = CommandSchedule(self._law)
-        self._timer = self._loop = None
+        self._timer = self._loop = self._feedback_wake = None
         self._warn_once = WarnOnce(self._log)
         self._events = Outbox(self._report)  # put under self._lock: sent in the law's order
         self.settings = Settings(self, PARAMS, self._apply)
@@ -137,8 +139,11 @@ class Controller(Node):
         self._diagnostics = Diagnostics(self, self._diagnose,
                                         lambda: self.settings['joint_name'])
         if not self._simulated:
+            wakeup = Wakeup()  # before the loop's thread starts: it arms the wake
+            self._feedback_wake = MessageWake(self._feedback, wakeup)
             self._loop = RealtimeLoop('control', self._tick_realtime, self.context,
-                                      self.settings['thread_priority'], self._log.warning)
+                                      self.settings['thread_priority'], self._log.warning,
+                                      wakeup)
 
     def _apply(self, values: dict[str, Any]) -> None:
         settings = control_settings(values)
@@ -155,6 +160,7 @@ class Controller(Node):
     def destroy_node(self) -> None:
         if self._loop is not None:
             self._loop.stop()
+            self._feedback_wake.disarm()
         super().destroy_node()
 
     # the control period -----------------------------------------------------------------
@@ -177,10 +183,14 @@ class Controller(Node):
             commands = self._schedule.wake(now)
             self._events.put(self._law.take_events())
             delay = self._schedule.grid.next - now
+            at_idle_rate = self._schedule.idle_period_ns > 0
         name = self.settings['joint_name']
         for stamp, command in commands:
             self._voltage.publish(messages.voltage_command(name, command, stamp))
         self._events.flush()
+        # at rest a joint state wakes the loop: one that shows the cover moving brings full
+        # rate back within a period of its arrival (the shared contract), not an idle period
+        self._feedback_wake.arm(at_idle_rate)
         return delay
 
     def _take_feedback(self) -> None:
