@@ -20,7 +20,7 @@ setup(
     maintainer_email='cover-planner@example.com',
     description='Least-peak-acceleration cover trajectories, PID control and a motor sim',
     license='Apache-2.0',
-    python_requires='>=3.10',
+    python_requires='>=3.11',  # enum.StrEnum
     entry_points={
         'console_scripts': [
             'cover-plan = cover_planner.cli:main',

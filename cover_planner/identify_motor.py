@@ -107,9 +107,10 @@ def applied_input(command_time, voltage, max_voltage: float = MAX_VOLTAGE,
                   command_timeout: float = COMMAND_TIMEOUT, command_delay: float = 0.0
                   ) -> AppliedInput:
     """What the drive applies (cover_sim.drive): each command clamped to +-max_voltage
-    (non-finite as 0 V) from its instant (+ command_delay, a drive's known output latency)
-    until the next, and 0 V from command_timeout after a command that no other follows
-    within that time. Commands at one instant: the last recorded wins."""
+    from its instant (+ command_delay, a drive's known output latency) until the next, and
+    0 V from command_timeout after a command that no other follows within that time. A
+    non-finite command is dropped, as the drive drops it: the voltage before it holds.
+    Commands at one instant: the last recorded wins."""
     _positive('max_voltage', max_voltage)
     _positive('command_timeout', command_timeout)
     if not math.isfinite(command_delay):
@@ -118,15 +119,14 @@ def applied_input(command_time, voltage, max_voltage: float = MAX_VOLTAGE,
     u = np.asarray(voltage, dtype=float)
     if t.size == 0:
         raise IdentificationError('no voltage commands: the record has no cover/voltage_command')
-    placed = np.isfinite(t)
+    placed = np.isfinite(t) & np.isfinite(u)
     t, u = t[placed], u[placed]
     if t.size == 0:
-        raise IdentificationError('no voltage commands could be placed in time')
+        raise IdentificationError('no finite voltage commands could be placed in time')
     order = np.argsort(t, kind='stable')
     t, u = t[order], u[order]
     keep = np.append(t[1:] != t[:-1], True)  # the last of equal instants
-    t, u = t[keep], np.where(np.isfinite(u[keep]), u[keep], 0.0)
-    u = np.clip(u, -max_voltage, max_voltage)
+    t, u = t[keep], np.clip(u[keep], -max_voltage, max_voltage)
     cut = np.append(np.diff(t) > command_timeout, True)
     switch = np.concatenate((t, t[cut] + command_timeout))
     level = np.concatenate((u, np.zeros(int(cut.sum()))))

@@ -67,6 +67,26 @@ def test_unit_response_is_the_plants_exact_step():
     assert unit_response(applied, samples, 0.02) == pytest.approx(expected, rel=1e-12, abs=1e-15)
 
 
+def test_a_non_finite_command_is_dropped_as_the_drive_drops_it():
+    """The voltage before it holds, and the command timeout runs from the last finite one."""
+    from cover_sim.drive import Drive
+    from cover_planner.plant import Plant
+    times, voltages = [0.0, 0.01, 0.02, 0.03], [2.0, math.nan, math.inf, 3.0]
+    applied = applied_input(times, voltages, command_timeout=0.015)
+    assert applied.switch.tolist() == [0.0, 0.015, 0.03, 0.045]
+    assert applied.level.tolist() == [2.0, 0.0, 3.0, 0.0]
+    drive = Drive(Plant(MotorParameters()), 0)
+    drive.configure(24.0, 0.015, 0.0, 1.0)
+    held, modelled = [], []
+    for t, u in zip(times, voltages):  # each 1 ms and 6 ms after a command
+        drive.submit(u, round(t * 1e9), round(t * 1e9))
+        for after in (0.001, 0.006):
+            drive.advance_to(round((t + after) * 1e9))
+            held.append(drive.voltage)
+            modelled.append(float(applied.level[np.searchsorted(applied.switch, t + after) - 1]))
+    assert held == modelled == [2.0, 2.0, 2.0, 0.0, 0.0, 0.0, 3.0, 3.0]
+
+
 @pytest.mark.parametrize('tm', [1e-3, 1e-4])
 def test_a_long_record_crosses_blocks_exactly(tm):
     """2 s is 2,000 or 20,000 Tm: blocks of the closed-form recursion (600 Tm each), and
