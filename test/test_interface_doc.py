@@ -21,7 +21,18 @@ CLIS = ('cover-plan', 'cover-identify', 'cover-record', 'cover-demo')
 
 
 def named(text: str) -> bool:
-    return f'`{text}`' in DOC or re.search(rf'[`\s(,[|]{re.escape(text)}[`\s),;.\]|]', DOC)
+    return named_in(text, DOC)
+
+
+def named_in(text: str, part: str) -> bool:
+    return f'`{text}`' in part or re.search(rf'[`\s(,[|]{re.escape(text)}[`\s),;.\]|]', part)
+
+
+def keys_of(part: str) -> set[str]:
+    """The keys a part of the page names as keys: in backticks, or in a code block's list."""
+    blocks = re.findall(r'```\n(.*?)```', part, re.S)
+    return set(re.findall(r'`([a-z][a-z0-9_]*)`', part)) | \
+        {key for block in blocks for key in re.split(r'[\s,]+', block) if key}
 
 
 def test_no_placeholder_is_left():
@@ -65,11 +76,25 @@ def test_each_identify_json_key_is_named(key):
     assert named(key), key
 
 
+def section(heading: str) -> str:
+    """The page's text under a '## ' heading, to the next one."""
+    start = DOC.index(f'\n## {heading}\n')
+    end = DOC.find('\n## ', start + 1)
+    return DOC[start:end if end >= 0 else None]
+
+
 @pytest.mark.ros
-def test_each_cover_plan_json_key_is_named():
+def test_each_cover_plan_json_key_is_named_in_its_section():
     script = Path(sys.executable).with_name('cover-plan')
     shown = subprocess.run([str(script), '--angle-deg', '120', '--mode-frequency', '30',
                             '--json'], capture_output=True, text=True, check=True,
                            timeout=120).stdout
-    missing = sorted(key for key in json.loads(shown) if not named(key))
+    missing = sorted(set(json.loads(shown)) - keys_of(section('`cover-plan`')))
+    assert not missing, missing
+
+
+def test_each_motion_status_key_is_named_in_the_topics_row():
+    from cover_planner.control import ControlLaw
+    row = next(line for line in DOC.splitlines() if line.startswith('| `cover/motion_status`'))
+    missing = sorted(set(ControlLaw().status_values()) - keys_of(row))
     assert not missing, missing
