@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from typing import Optional, Sequence
 
@@ -22,6 +23,10 @@ from cover_planner.vibration import DEFAULT_DAMPING, DEFAULT_FREQUENCY_TOLERANCE
 
 #: --csv samples the reconstruction at most this far apart (interface.md)
 CSV_SPACING = 2e-4
+#: the move planned may differ from --angle-deg by this (rad) in floats, no more
+ANGLE_TOLERANCE = 1e-9
+#: --csv writes at most this many rows (about 2 GB; 2,000 s of trajectory)
+MAX_CSV_ROWS = 10_000_000
 MODE_OPTIONS = (('mode-frequency', 'HZ', None, "the cover's first mode (Hz); without it the "
                  'plan is rigid'),
                 ('mode-damping', 'Z', DEFAULT_DAMPING, 'damping ratio zeta of the mode'),
@@ -68,12 +73,20 @@ def build_parser() -> argparse.ArgumentParser:
                         help='shortest duration within the limits (Table I torque, 24 V '
                              'unless given)')
     for flag, metavar, default, text in MODE_OPTIONS:
-        parser.add_argument(f'--{flag}', type=_number, default=default, metavar=metavar,
+        # None when not given: the mode's options apply only with --mode-frequency
+        parser.add_argument(f'--{flag}', type=_number, default=None, metavar=metavar,
                             help=text + ('' if default is None else f' (default {default:g})'))
     parser.add_argument('--json', action='store_true', help='one JSON object, SI units')
-    parser.add_argument('--csv', metavar='FILE', help='time series, SI units')
-    parser.add_argument('--plot', metavar='FILE.png', help="figures like the paper's Fig. 3-6")
+    parser.add_argument('--csv', metavar='FILE', type=_file_name, help='time series, SI units')
+    parser.add_argument('--plot', metavar='FILE.png', type=_file_name,
+                        help="figures like the paper's Fig. 3-6")
     return parser
+
+
+def _file_name(text: str) -> str:
+    if not text:
+        raise argparse.ArgumentTypeError('empty file name')
+    return text
 
 
 def request_from(args: argparse.Namespace) -> PlanRequest:
@@ -88,21 +101,41 @@ def request_from(args: argparse.Namespace) -> PlanRequest:
         raise ValueError('--angle-deg 0 asks for no move')
     limits = Limits(**{name: getattr(args, f'max_{name}') for name in UNITS
                        if getattr(args, f'max_{name}') is not None})
-    start = math.radians(args.start_deg)
+    start, angle = math.radians(args.start_deg), math.radians(args.angle_deg)
+    if angle == 0.0:
+        raise ValueError(f'--angle-deg {args.angle_deg!r} is too small to move (0 rad)')
+    moved = math.degrees((start + angle) - start)
+    if abs(math.radians(moved) - angle) > ANGLE_TOLERANCE:
+        raise ValueError(f'--start-deg {args.start_deg:g} is too large for --angle-deg '
+                         f'{args.angle_deg:g} to be planned as asked: floats there would move '
+                         f'{moved:.10g} deg')
     duration = PAPER_DURATION if args.duration is None else args.duration
-    return PlanRequest(start=start, target=start + math.radians(args.angle_deg),
+    mode = mode_settings(args)
+    return PlanRequest(start=start, target=start + angle,
                        duration=duration, method=method,
                        b=PAPER_B if args.b is None else args.b, limits=limits,
-                       min_time=args.min_time, mode=mode_from(args),
-                       max_residual_vibration=args.max_residual,
-                       frequency_tolerance=args.frequency_tolerance)
+                       min_time=args.min_time, mode=mode_from(mode),
+                       max_residual_vibration=mode['max-residual'],
+                       frequency_tolerance=mode['frequency-tolerance'])
 
 
-def mode_from(args: argparse.Namespace) -> Optional[Mode]:
-    """The mode of --mode-frequency/--mode-damping/--mode-lever, None without a frequency."""
-    if args.mode_frequency is None:
+def mode_settings(args: argparse.Namespace) -> dict[str, Optional[float]]:
+    """MODE_OPTIONS' values by flag, their defaults where not given; without
+    --mode-frequency the others are refused if given (they would be dropped unseen)."""
+    given = {flag: getattr(args, flag.replace('-', '_')) for flag, *_ in MODE_OPTIONS}
+    if given['mode-frequency'] is None:
+        flag, value = next(((f, v) for f, v in given.items() if v is not None), (None, None))
+        if flag is not None:
+            raise ValueError(f'--{flag} {value:g} applies only with --mode-frequency')
+    return {flag: default if given[flag] is None else given[flag]
+            for flag, _, default, _ in MODE_OPTIONS}
+
+
+def mode_from(settings: dict[str, Optional[float]]) -> Optional[Mode]:
+    """The mode of mode_settings, None without a frequency."""
+    if settings['mode-frequency'] is None:
         return None
-    return Mode(args.mode_frequency, args.mode_damping, args.mode_lever)
+    return Mode(settings['mode-frequency'], settings['mode-damping'], settings['mode-lever'])
 
 
 def as_json(result: PlanResult) -> dict:
@@ -196,11 +229,16 @@ def vibration_rows(result: PlanResult) -> list[tuple[str, str]]:
     return rows
 
 
+def csv_rows(result: PlanResult) -> int:
+    """How many rows write_csv writes."""
+    return math.ceil(result.duration / CSV_SPACING) + 1
+
+
 def write_csv(path: str, result: PlanResult) -> None:
     """The trajectory as the controller rebuilds it from the points, at most CSV_SPACING
     apart; with a mode, the tip deflection q too."""
     points, motor = result.points(), result.request.motor
-    t = np.linspace(0.0, points.duration, math.ceil(points.duration / CSV_SPACING) + 1)
+    t = np.linspace(0.0, points.duration, csv_rows(result))
     position, velocity, acceleration = points.sample(t)
     jerk = points.evaluate(t, 3)
     columns = [t, position, velocity, acceleration, jerk, motor.voltage(velocity, acceleration),
@@ -228,25 +266,47 @@ def write_plot(path: str, result: PlanResult) -> None:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     args = build_parser().parse_args(argv)
-    try:
-        result = plan(request_from(args))
-    except ValueError as error:
-        sys.stderr.write(f'cover-plan: error: {error}\n')
-        return 2
-    if not result.ok:
-        sys.stderr.write(f'cover-plan: {coded(result.status, result.message)}\n')
-        return 2
-    try:
-        if args.csv:
-            write_csv(args.csv, result)
-        if args.plot:
-            write_plot(args.plot, result)
-    except OSError as error:
-        sys.stderr.write(f'cover-plan: error: cannot write {error.filename!r}: '
-                         f'{error.strerror}\n')
-        return 2
-    print(json.dumps(as_json(result)) if args.json else as_table(result))
+    # floats past their range in an absurd request are refused below, not printed as warnings
+    with np.errstate(all='ignore'):
+        try:
+            checked_outputs(args)
+            result = plan(request_from(args))
+        except ValueError as error:
+            sys.stderr.write(f'cover-plan: error: {error}\n')
+            return 2
+        if not result.ok:
+            sys.stderr.write(f'cover-plan: {coded(result.status, result.message)}\n')
+            return 2
+        if args.csv and csv_rows(result) > MAX_CSV_ROWS:
+            sys.stderr.write(f'cover-plan: error: --csv {args.csv}: {result.duration:g} s at '
+                             f'{CSV_SPACING * 1e3:g} ms is {csv_rows(result):.3g} rows, more '
+                             f'than {MAX_CSV_ROWS:.0e}\n')
+            return 2
+        for path, write in ((args.csv, write_csv), (args.plot, write_plot)):
+            if path is not None:
+                try:
+                    write(path, result)
+                except OSError as error:
+                    sys.stderr.write(f'cover-plan: error: cannot write {path!r}: '
+                                     f'{error.strerror or error}\n')
+                    return 2
+        print(json.dumps(as_json(result)) if args.json else as_table(result))
     return 0
+
+
+def checked_outputs(args: argparse.Namespace) -> None:
+    """Refuse, before planning, a --plot that matplotlib would write elsewhere or not at
+    all, and output paths that are directories."""
+    for flag, path in (('--csv', args.csv), ('--plot', args.plot)):
+        if path is not None and os.path.isdir(path):
+            raise ValueError(f'{flag} {path}: is a directory')
+    if args.plot is not None:
+        suffix = os.path.splitext(args.plot)[1][1:].lower()
+        from matplotlib.figure import Figure
+        formats = Figure().canvas.get_supported_filetypes()
+        if suffix not in formats:
+            raise ValueError(f'--plot {args.plot}: the name must end in a format matplotlib '
+                             f'writes ({", ".join(sorted(formats))}), not {suffix!r}')
 
 
 if __name__ == '__main__':

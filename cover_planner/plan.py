@@ -52,6 +52,14 @@ class PlanStatus(StrEnum):
     OVERFLOW = 'overflow'  # limits so extreme that no move can be computed in floats
 
 
+#: the longest duration a trajectory message carries: builtin_interfaces/Duration's int32 s
+MAX_DURATION = 2.0 ** 31 - 1.0
+#: a plan whose |d| / h^5 (h: its narrowest phase; the points' quintic coefficients scale
+#: so) and positions lie within these magnitudes has its points computed in floats; others
+#: are checked by building them
+MODERATE = (1e-250, 1e250)
+
+
 def _finite(name: str, value: float) -> None:
     if not (isinstance(value, (int, float)) and math.isfinite(value)):
         raise ValueError(f'{name} must be a finite number, got {value!r}')
@@ -87,8 +95,9 @@ class PlanRequest:
             raise ValueError(f'move is zero: start and target are both {self.start!r} rad')
         if not self.min_time:
             _finite('duration', self.duration)
-            if self.duration < TIME_RESOLUTION:
-                raise ValueError(f'duration must be >= 1 ns, got {self.duration!r}')
+            if not TIME_RESOLUTION <= self.duration <= MAX_DURATION:
+                raise ValueError(f'duration must be in [1 ns, {MAX_DURATION:.0f} s] (a '
+                                 f'trajectory message holds no more), got {self.duration!r}')
             object.__setattr__(self, 'duration', float(on_time_grid(self.duration)))
         if not isinstance(self.method, Method):
             object.__setattr__(self, 'method', Method.parse(self.method))
@@ -166,14 +175,48 @@ def plan(request: PlanRequest) -> PlanResult:
     """Plan the move; the result's status says whether the limits could be met."""
     started = time.perf_counter()
     try:
-        return _plan(request, started)
+        return _computed(_plan(request, started))
     except ArithmeticError as error:
         # limits so extreme (1e-300 rad/s^2, say) that the shortest move overflows a float
-        message = (f'no move can be computed within these limits '
-                   f'({", ".join(f"{n} {v:g}" for n, v in request.effective_limits().items())}'
-                   f'): {error}')
-        return PlanResult(PlanStatus.OVERFLOW, request, compute_time=time.perf_counter() -
-                          started, refusal=message)
+        return _overflow(request, started, str(error))
+    except _NotComputed:  # moves so large, or so fast, that the points overflow
+        return _overflow(request, started, 'its trajectory points overflow')
+
+
+class _NotComputed(Exception):
+    """A plan whose points cannot be computed in floats."""
+
+
+def _computed(result: PlanResult) -> PlanResult:
+    """result, once its points are known to be computed in floats: checked by building them
+    only where its scale is outside MODERATE (a move of 1e304 rad in 0.2 s, or of 1e298 rad
+    in 1 ns), so that ordinary plans pay next to nothing."""
+    profile = result.profile
+    if not result.ok or profile is not None and _moderate(profile):
+        return result
+    try:
+        result.points()
+    except ValueError as error:
+        raise _NotComputed from error
+    return result
+
+
+def _moderate(profile: Profile) -> bool:
+    low, high = MODERATE
+    narrowest = min(profile.t1, profile.t3 - profile.t2)
+    return (low <= abs(profile.theta3 - profile.theta0) / narrowest ** 5 <= high
+            and max(abs(profile.theta0), abs(profile.theta3)) <= high)
+
+
+def _overflow(request: PlanRequest, started: float, cause: str) -> PlanResult:
+    """The refusal of a request that cannot be computed in floating point."""
+    limits = request.effective_limits()
+    within = f' within {describe(limits)}' if limits else ''
+    when = 'as fast as possible' if request.min_time else f'in {request.duration:g} s'
+    message = (f'no move of {request.angle:g} rad {when}{within} can be computed in floating '
+               f'point: {cause}')
+    return PlanResult(PlanStatus.OVERFLOW, request, compute_time=time.perf_counter() - started,
+                      refusal=message)
 
 
 def _plan(request: PlanRequest, started: float) -> PlanResult:

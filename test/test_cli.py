@@ -90,6 +90,22 @@ def test_plot_writes_a_png(tmp_path, capsys):
     (['--angle-deg', '120', '--max-jerk', 'lots'], "'lots'"),
     (['--angle-deg', '120', '--csv', '/no/such/dir/x.csv'], '/no/such/dir/x.csv'),
     ([], '--angle-deg'),
+    # absurd but finite numbers: refused by name, never a traceback
+    (['--angle-deg', '1e306'], '1.74533e+304 rad'),
+    (['--angle-deg', '1e300', '--duration', '1e-9'], '1e-09 s'),
+    (['--angle-deg', '120', '--duration', '1e300'], '1e+300'),
+    (['--angle-deg', '5e-324'], '5e-324'),
+    (['--angle-deg', '120', '--start-deg', '1e17'], '--start-deg 1e+17'),
+    # outputs: checked before planning where they can be, and named
+    (['--angle-deg', '120', '--duration', '1e6', '--csv', '/tmp/never.csv'], '5e+09 rows'),
+    (['--angle-deg', '120', '--csv', '/dev/full'], "'/dev/full'"),
+    (['--angle-deg', '120', '--csv', ''], 'empty file name'),
+    (['--angle-deg', '120', '--plot', '/tmp/never.foo'], "'foo'"),
+    (['--angle-deg', '120', '--plot', '/tmp/never'], "not ''"),
+    (['--angle-deg', '120', '--plot', '/tmp'], 'is a directory'),
+    # the mode's options without a mode would be dropped unseen
+    (['--angle-deg', '120', '--mode-damping', '-0.1'], '--mode-damping -0.1'),
+    (['--angle-deg', '120', '--max-residual', '1e-3'], '--max-residual 0.001'),
 ])
 def test_bad_input_exits_2_with_one_line_naming_the_value(args, named):
     process = subprocess.run([sys.executable, '-m', 'cover_planner.cli', *args],

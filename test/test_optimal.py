@@ -286,6 +286,23 @@ def test_limits_too_small_to_compute_are_refused_by_name_not_raised(name):
     assert f'{name} 1e-300' in result.message
 
 
+@pytest.mark.parametrize('angle, duration', [(math.radians(1e306), 0.2), (1e298, 1e-9)])
+def test_a_move_whose_points_overflow_is_refused_not_planned(angle, duration):
+    """Its peaks are finite, or nearly, but its points are not: overflow, not an ok plan
+    whose points() raises."""
+    result = plan(PlanRequest(0.0, angle, duration))
+    assert result.status is PlanStatus.OVERFLOW
+    assert f'{angle:g} rad in {duration:g} s' in result.message
+
+
+@pytest.mark.parametrize('duration', [2.0 ** 31, 1e300])
+def test_a_duration_no_trajectory_message_holds_is_refused(duration):
+    with pytest.raises(ValueError, match='2147483647 s'):
+        PlanRequest(0.0, MOVE, duration)
+    longest = plan(PlanRequest(0.0, MOVE, 2.0 ** 31 - 1.0)).points().duration
+    assert longest == pytest.approx(2.0 ** 31 - 1.0, rel=1e-15)
+
+
 def test_an_acceleration_limit_of_1e_300_is_refused_with_its_shortest_duration():
     """Its shortest time has a closed form (optimal.decided_by_one), so it is no overflow:
     sqrt(5.76 |d| / A), 3.47e150 s, named in the refusal."""
