@@ -192,7 +192,7 @@ def _computed(result: PlanResult) -> PlanResult:
     only where its scale is outside MODERATE (a move of 1e304 rad in 0.2 s, or of 1e298 rad
     in 1 ns), so that ordinary plans pay next to nothing."""
     profile = result.profile
-    if not result.ok or profile is not None and _moderate(profile):
+    if result.status is not PlanStatus.OK or profile is not None and _moderate(profile):
         return result
     try:
         result.points()
@@ -203,9 +203,10 @@ def _computed(result: PlanResult) -> PlanResult:
 
 def _moderate(profile: Profile) -> bool:
     low, high = MODERATE
-    narrowest = min(profile.t1, profile.t3 - profile.t2)
-    return (low <= abs(profile.theta3 - profile.theta0) / narrowest ** 5 <= high
-            and max(abs(profile.theta0), abs(profile.theta3)) <= high)
+    h = profile.t1 if profile.t1 < profile.t3 - profile.t2 else profile.t3 - profile.t2
+    theta0, theta3 = profile.theta0, profile.theta3
+    return low <= abs(theta3 - theta0) / (h * h * h * h * h) <= high and \
+        -high <= theta0 <= high and -high <= theta3 <= high
 
 
 def _overflow(request: PlanRequest, started: float, cause: str) -> PlanResult:
