@@ -66,33 +66,26 @@ def windows(diagnostics: list[list], node: str, sets: list[float]) -> dict[str, 
     return kinds
 
 
-def drive_rows(diagnostics: list[list], sets: list[float]) -> list[str]:
-    """The drive's own figures in each 1 s window of its /diagnostics, those that held a
-    set's plans against the others: the least lead of a command at its arrival (3 ms less
-    the controller's worst lateness, as the drive sees it), and the commands that came after
-    their stamp (commands_late)."""
-    lines = []
-    for kind, reports in windows(diagnostics, '/sim', sets).items():
-        leads = sorted(float(values['least_command_lead_s']) * 1e3 for values, _ in reports)
-        late = sum(int(values['commands_late']) - int(before['commands_late'])
-                   for values, before in reports)
-        lines.append(f'drive, 1 s windows {kind:<10}: {len(leads):3d}; least command lead '
-                     f'median {statistics.median(leads):.3f} ms, least {leads[0]:.3f} ms; '
-                     f'{late} commands late')
-    return lines
+#: the figures each node reports per 1 s window: (node, its label, the value key (s), which
+#: end of the sorted values is the worst, the counter key of what went wrong)
+FIGURES = (('/sim', 'drive', 'least_command_lead_s', 'least', 'commands_late'),
+           ('/controller', 'controller', 'worst_lateness_s', 'max', 'late_periods'))
 
 
-def controller_rows(diagnostics: list[list], sets: list[float]) -> list[str]:
-    """The controller's own worst period in each 1 s window (worst_lateness_s: its latest
-    wake after a grid instant), and its late periods, with plans against without."""
+def figure_rows(diagnostics: list[list], sets: list[float]) -> list[str]:
+    """Each node's own figures in the 1 s windows of its /diagnostics that held a set's plans
+    against the others: the drive's least lead of a command at its arrival (3 ms less the
+    controller's worst lateness, as the drive sees it) and its commands that came after
+    their stamp; the controller's worst lateness (its latest wake after a grid instant) and
+    its late periods."""
     lines = []
-    for kind, reports in windows(diagnostics, '/controller', sets).items():
-        worst = sorted(float(values['worst_lateness_s']) * 1e3 for values, _ in reports)
-        late = sum(int(values['late_periods']) - int(before['late_periods'])
-                   for values, before in reports)
-        lines.append(f'controller, 1 s windows {kind:<10}: {len(worst):3d}; worst lateness '
-                     f'median {statistics.median(worst):.3f} ms, max {worst[-1]:.3f} ms; '
-                     f'{late} periods late')
+    for node, label, key, worst, counter in FIGURES:
+        for kind, reports in windows(diagnostics, node, sets).items():
+            values = sorted(float(report[key]) * 1e3 for report, _ in reports)
+            count = sum(int(report[counter]) - int(before[counter]) for report, before in reports)
+            lines.append(f'{label}, 1 s windows {kind:<10}: {len(values):3d}; {key} median '
+                         f'{statistics.median(values):.3f} ms, {worst} '
+                         f'{values[0 if worst == "least" else -1]:.3f} ms; {count} {counter}')
     return lines
 
 
@@ -126,8 +119,7 @@ def main() -> None:
     for kind, offset in (('after a set (plans)', 0.0), ('a second later (quiet)', QUIET_AFTER)):
         print(row(kind, [longest_gap(commands, t + offset) for t in sets],
                   [late_commands(commands, leads, t + offset) for t in sets]))
-    print('\n'.join(drive_rows(recorded['diagnostics'], sets) +
-                    controller_rows(recorded['diagnostics'], sets)))
+    print('\n'.join(figure_rows(recorded['diagnostics'], sets)))
 
 
 if __name__ == '__main__':

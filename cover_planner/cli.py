@@ -295,18 +295,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
 
 def checked_outputs(args: argparse.Namespace) -> None:
-    """Refuse, before planning, a --plot that matplotlib would write elsewhere or not at
-    all, and output paths that are directories."""
-    for flag, path in (('--csv', args.csv), ('--plot', args.plot)):
-        if path is not None and os.path.isdir(path):
-            raise ValueError(f'{flag} {path}: is a directory')
+    """Refuse, before planning, output paths that cannot be written as given."""
+    if args.csv is not None and os.path.isdir(args.csv):
+        raise ValueError(f'--csv {args.csv}: is a directory')
     if args.plot is not None:
-        suffix = os.path.splitext(args.plot)[1][1:].lower()
-        from matplotlib.figure import Figure
-        formats = Figure().canvas.get_supported_filetypes()
-        if suffix not in formats:
-            raise ValueError(f'--plot {args.plot}: the name must end in a format matplotlib '
-                             f'writes ({", ".join(sorted(formats))}), not {suffix!r}')
+        from cover_planner.figures import figure_path_problem
+        problem = figure_path_problem('--plot', args.plot)
+        if problem:
+            raise ValueError(problem)
 
 
 if __name__ == '__main__':

@@ -6,6 +6,7 @@ as the paper's are.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Mapping, Optional, Union
 
 import matplotlib
@@ -17,6 +18,32 @@ import numpy as np  # noqa: E402
 from cover_planner.profile import Profile  # noqa: E402
 from cover_planner.trajectory import PointTrajectory  # noqa: E402
 from cover_planner.vibration import Mode, deflection  # noqa: E402
+
+
+def figure_path_problem(flag: str, path: str) -> Optional[str]:
+    """Why a figure cannot be written to path, found before the work that makes it: an
+    empty name, a directory, a suffix naming no format matplotlib writes (without one it
+    would write path + '.png', another file), or a path that does not open for writing (a
+    file this creates is removed again: the figure comes later, after work that may fail)."""
+    if not path:
+        return f'{flag}: empty file name'
+    target = Path(path)
+    if target.is_dir():
+        return f'{flag} {path}: is a directory'
+    formats = sorted(plt.figure().canvas.get_supported_filetypes())
+    plt.close('all')
+    if target.suffix[1:].lower() not in formats:
+        return (f'{flag} {path}: the name must end in a format matplotlib writes, one of .'
+                + ', .'.join(formats))
+    existed = target.exists()
+    try:
+        with open(target, 'ab'):
+            pass
+    except OSError as error:
+        return f"cannot write '{path}': {error.strerror}"
+    if not existed:
+        target.unlink()
+    return None
 
 
 def _sampled(motion: Union[Profile, PointTrajectory], t: np.ndarray) -> tuple:

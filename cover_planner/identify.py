@@ -69,6 +69,15 @@ class IdentificationError(ValueError):
     """The record cannot give the mode; the message says what is missing."""
 
 
+class ChoiceError(IdentificationError):
+    """A value the caller chose that the record rules out (a move it does not hold, a
+    watchdog shorter than its commands' spacing): name is the parameter's, detail says why."""
+
+    def __init__(self, name: str, value: float, detail: str) -> None:
+        super().__init__(f'{name} {value:g}: {detail}')
+        self.name, self.value, self.detail = name, value, detail
+
+
 @dataclass(frozen=True)
 class Record:
     """Hub angle (rad) and tip deflection (m) on one time base (s), uniformly sampled."""
@@ -120,7 +129,8 @@ class Identification:
 
 def resample(state_time, position, deflection_time, deflection) -> Record:
     """Both series on the deflection's time base made uniform (the sim stamps both alike,
-    so this only fills gaps); times from the first deflection sample."""
+    so this only fills gaps, also those of non-finite samples, which are dropped as the
+    motor fit drops them); times from the first deflection sample."""
     state_time, position = _sorted_unique(state_time, position)
     deflection_time, deflection = _sorted_unique(deflection_time, deflection)
     if deflection_time.size < 3:
@@ -139,8 +149,12 @@ def resample(state_time, position, deflection_time, deflection) -> Record:
 
 
 def _sorted_unique(t, values) -> tuple[np.ndarray, np.ndarray]:
-    t, index = np.unique(np.asarray(t, dtype=float), return_index=True)
-    return t, np.asarray(values, dtype=float)[index]
+    """The finite samples in time order, one per instant: a NaN among them would make every
+    residual NaN (a NaN angle took the hub for still)."""
+    t, values = np.asarray(t, dtype=float), np.asarray(values, dtype=float)
+    finite = np.isfinite(t) & np.isfinite(values)
+    t, index = np.unique(t[finite], return_index=True)
+    return t, values[finite][index]
 
 
 def position_noise(position: np.ndarray) -> float:
@@ -199,8 +213,9 @@ def one_move(record: Record, index: Optional[int] = None) -> tuple[Record, int]:
                  for k, (_, e) in enumerate(spans)]
         index = int(np.argmax([np.ptp(a) if a.size else 0.0 for a in after]))
     if not 0 <= index < len(spans):
-        raise IdentificationError(f'no move {index}: the record has {len(spans)} moves '
-                                  f'(0-{len(spans) - 1})')
+        numbers = '0' if len(spans) == 1 else f'0-{len(spans) - 1}'
+        raise ChoiceError('move', index, f'the record has {len(spans)} '
+                                         f'move{"s" if len(spans) > 1 else ""} ({numbers})')
     begin = spans[index - 1][1] + 1 if index > 0 else 0
     end = spans[index + 1][0] if index + 1 < len(spans) else record.time.size
     part = slice(begin, end)
@@ -303,7 +318,19 @@ def _polish(model: _Model, natural: float, damping: float, free: bool = False
                         x_scale=[natural, max(damping, 1e-3)], method='trf')
     count = fit.fun.size
     variance = 2.0 * fit.cost / max(count - 2 - (4 if free else 6), 1)
-    return fit.x, np.linalg.pinv(fit.jac.T @ fit.jac) * variance
+    return fit.x, covariance(fit.jac, variance, 'mode')
+
+
+def covariance(jacobian: np.ndarray, variance: float, part: str) -> np.ndarray:
+    """pinv(J^T J) variance, the parameters' covariance from a least-squares fit; an
+    IdentificationError when J^T J overflows: pinv's SVD does not return on an inf or NaN
+    (a 1e-300 V supply hung the motor fit there)."""
+    with np.errstate(over='ignore', invalid='ignore'):
+        product = jacobian.T @ jacobian
+    if not np.all(np.isfinite(product)):
+        raise IdentificationError(f'the {part} fit is degenerate: its Jacobian overflows '
+                                  f'(no finite uncertainty)')
+    return np.linalg.pinv(product) * variance
 
 
 def _lever_slope(model: _Model, natural: float, damping: float) -> np.ndarray:

@@ -20,17 +20,23 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from cover_planner.bag import BagError, read_topics
-from cover_planner.identify import WHOLE_RECORD, Identification, IdentificationError, \
-    identify, one_move, resample
+from cover_planner.bag import BagError, BagTopics, read_topics
+from cover_planner.identify import WHOLE_RECORD, ChoiceError, Identification, \
+    IdentificationError, identify, one_move, resample
 from cover_planner.identify_motor import COMMAND_TIMEOUT, MAX_VOLTAGE, MotorIdentification, \
-    MotorRecord, identify_motor, receipt_instants
+    MotorRecord, check_supply, check_watchdog, identify_motor, receipt_instants
 
 JOINT_STATES = 'joint_states'
 TIP_DEFLECTION = 'cover/tip_deflection'
 VOLTAGE_COMMAND = 'cover/voltage_command'
 DEFAULT_JOINT = 'cover_joint'
 PARTS = ('mode', 'motor')
+#: each topic's message types: commands from older recordings are std_msgs/Float64
+TOPIC_TYPES = {JOINT_STATES: ('sensor_msgs/msg/JointState',),
+               TIP_DEFLECTION: ('geometry_msgs/msg/Vector3Stamped',),
+               VOLTAGE_COMMAND: ('sensor_msgs/msg/JointState', 'std_msgs/msg/Float64')}
+#: of the topics a bag holds instead of the wanted ones, this many are named
+NAMED_TOPICS = 8
 
 
 class _Parser(argparse.ArgumentParser):
@@ -45,11 +51,22 @@ def stamp(message) -> float:
     return message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
 
 
-def read_bag(folder: Path, namespace: str) -> tuple[str, dict]:
-    """(topic prefix, {topic: [(receive ns, message)]}) for the three topics."""
+def read_bag(folder: Path, namespace: str) -> tuple[str, BagTopics]:
+    """(topic prefix, the three topics' messages and the names of all the bag holds)."""
     prefix = namespace.rstrip('/') + '/'
-    return prefix, read_topics(folder, [prefix + t for t in
-                                        (JOINT_STATES, TIP_DEFLECTION, VOLTAGE_COMMAND)])
+    return prefix, read_topics(folder, {prefix + t: types for t, types in TOPIC_TYPES.items()})
+
+
+def held_topics(bag: BagTopics, prefix: str) -> str:
+    """What the bag holds, and the --namespace under which it holds the wanted topics."""
+    if not bag.held:
+        return 'it holds no topics'
+    more = len(bag.held) - NAMED_TOPICS
+    names = ', '.join(bag.held[:NAMED_TOPICS]) + (f' and {more} more' if more > 0 else '')
+    spaces = sorted({h[:-len(t)] for h in bag.held for t in TOPIC_TYPES if h.endswith('/' + t)}
+                    - {'/' + prefix.lstrip('/')})
+    hint = ' or '.join(s.rstrip('/') or '/' for s in spaces)
+    return f'it holds {names}' + (f' (--namespace {hint}?)' if hint else '')
 
 
 def state_rows(topics: dict, prefix: str, joint: str) -> np.ndarray:
@@ -83,6 +100,9 @@ def command_rows(topics: dict, prefix: str, joint: str) -> tuple[np.ndarray, np.
         raise IdentificationError(f'no voltage commands: the bag has no {prefix}'
                                   f'{VOLTAGE_COMMAND} messages (the controller publishes them)')
     rows, stamped = [], hasattr(commands[0][1], 'effort')
+    if any(hasattr(m, 'effort') != stamped for _, m in commands):
+        raise IdentificationError(f'{prefix}{VOLTAGE_COMMAND} holds both stamped (JointState) '
+                                  f'and unstamped (Float64) commands: their instants differ')
     for received, m in commands:
         if not stamped:
             rows.append((1e-9 * received, m.data))
@@ -106,18 +126,23 @@ def motor_record(topics: dict, prefix: str, joint: str) -> MotorRecord:
     return MotorRecord(instants, volts, state[:, 1], state[:, 2])
 
 
-def parts_to_fit(topics: dict, prefix: str, only: Optional[str]) -> tuple[str, ...]:
-    """--only's part, or each part whose topic the bag holds."""
-    if only is not None:
-        return (only,)
-    parts = tuple(p for p, topic in zip(PARTS, (TIP_DEFLECTION, VOLTAGE_COMMAND))
-                  if topics[prefix + topic])
-    if not parts:
-        raise IdentificationError(
-            f'nothing to identify: no tip deflection (no {prefix}{TIP_DEFLECTION} messages, '
-            f'for the mode) and no voltage commands (no {prefix}{VOLTAGE_COMMAND} messages, '
-            f'for the motor) in the bag')
-    return parts
+def parts_to_fit(bag: BagTopics, prefix: str, args: argparse.Namespace) -> tuple[str, ...]:
+    """--only's part, or each part whose topic the bag holds (and the mode that --move or
+    --plot ask for); IdentificationError, naming the topics the bag does hold, when it
+    holds none of the three (another namespace?) or nothing to fit."""
+    topics = bag.messages
+    if any(topics[prefix + t] for t in TOPIC_TYPES):
+        if args.only is not None:
+            return (args.only,)
+        asked = args.move is not None or args.plot is not None
+        parts = tuple(p for p, topic in zip(PARTS, (TIP_DEFLECTION, VOLTAGE_COMMAND))
+                      if topics[prefix + topic] or (p == 'mode' and asked))
+        if parts:
+            return parts
+    raise IdentificationError(
+        f'nothing to identify: no tip deflection (no {prefix}{TIP_DEFLECTION} messages, '
+        f'for the mode) and no voltage commands (no {prefix}{VOLTAGE_COMMAND} messages, '
+        f'for the motor) in the bag; {held_topics(bag, prefix)}')
 
 
 def print_mode(folder: Path, move: int, result: Identification) -> None:
@@ -173,6 +198,25 @@ def positive(text: str) -> float:
     return value
 
 
+def check_options(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Refuse, before the bag is read, options that cannot be honoured."""
+    if args.move is not None and args.move < 0:
+        parser.error(f'argument --move: {args.move}: moves are numbered from 0')
+    try:
+        check_supply(args.max_voltage)
+    except IdentificationError as error:
+        parser.error(f'argument --max-voltage: {error}')
+    if args.only == 'motor':
+        for option, value in (('--plot', args.plot), ('--move', args.move)):
+            if value is not None:
+                parser.error(f'{option} {value} is for the mode: not with --only motor')
+    if args.plot is not None:
+        from cover_planner.figures import figure_path_problem
+        problem = figure_path_problem('--plot', args.plot)
+        if problem:
+            parser.error(problem)
+
+
 def _arguments(argv: Optional[Sequence[str]]) -> argparse.Namespace:
     parser = _Parser(prog='cover-identify', description=__doc__,
                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -201,38 +245,67 @@ def _arguments(argv: Optional[Sequence[str]]) -> argparse.Namespace:
     parser.add_argument('--no-load', dest='load', action='store_false',
                         help='fit no constant load (by default its equivalent voltage '
                              'K2 Mc / K1 is fitted too)')
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    check_options(parser, args)
+    return args
+
+
+def mode_input(bag: BagTopics, prefix: str, args: argparse.Namespace) -> tuple:
+    """(the record around the move to fit, its number)."""
+    return one_move(resample(*series(bag.messages, prefix, args.joint)), args.move)
+
+
+def motor_input(bag: BagTopics, prefix: str, args: argparse.Namespace) -> MotorRecord:
+    """The motor's record, its commands checked against --command-timeout before any fit."""
+    record = motor_record(bag.messages, prefix, args.joint)
+    check_watchdog(record.command_time, record.voltage, args.command_timeout)
+    return record
+
+
+def fit_mode(data: tuple, args: argparse.Namespace) -> tuple:
+    record, move = data
+    return identify(record), move
+
+
+def fit_motor(record: MotorRecord, args: argparse.Namespace) -> tuple:
+    return identify_motor(record, args.max_voltage, args.command_timeout, args.command_delay,
+                          args.load), None
+
+
+#: each part's input from the bag (quick) and its fit (the long work)
+STEPS = {'mode': (mode_input, fit_mode), 'motor': (motor_input, fit_motor)}
+
+
+def _attempt(part: str, failures: dict, step, *arguments):
+    """step(*arguments), or None with its error's text in failures[part]; a ChoiceError
+    (an option that the bag rules out) goes up: what was asked for cannot be done."""
+    try:
+        return step(*arguments)
+    except ChoiceError:
+        raise
+    except IdentificationError as error:
+        failures[part] = str(error)
+        return None
 
 
 def fit_parts(args: argparse.Namespace) -> tuple[dict, dict]:
-    """({part: result}, {part: error text}) of the parts to fit; raises the error itself
-    when the bag cannot be read or nothing is left to fit."""
-    prefix, topics = read_bag(args.bag, args.namespace)
-    results, failures = {}, {}
-    for part in parts_to_fit(topics, prefix, args.only):
-        try:
-            if part == 'mode':
-                record, move = one_move(resample(*series(topics, prefix, args.joint)),
-                                        args.move)
-                results[part] = (identify(record), move)
-            else:
-                results[part] = (identify_motor(motor_record(topics, prefix, args.joint),
-                                                args.max_voltage, args.command_timeout,
-                                                args.command_delay, args.load), None)
-        except IdentificationError as error:
-            failures[part] = str(error)
-    return results, failures
+    """({part: result}, {part: error text}) of the parts to fit, every input read and
+    checked before the first fit; raises the error itself when the bag cannot be read,
+    nothing is left to fit or an option does not fit the bag (ChoiceError)."""
+    prefix, bag = read_bag(args.bag, args.namespace)
+    failures: dict = {}
+    inputs = {part: _attempt(part, failures, STEPS[part][0], bag, prefix, args)
+              for part in parts_to_fit(bag, prefix, args)}
+    results = {part: _attempt(part, failures, STEPS[part][1], data, args)
+               for part, data in inputs.items() if data is not None}
+    return ({p: r for p, r in results.items() if r is not None},
+            {p: failures[p] for p in PARTS if p in failures})
 
 
 def report(args: argparse.Namespace, results: dict) -> None:
     """The JSON object or the table, with its one line of YAML."""
     mode, move = results.get('mode', (None, None))
     motor = results.get('motor', (None, None))[0]
-    if args.plot and mode is not None:
-        from cover_planner.figures import plot_identification
-        plot_identification(args.plot, mode.record.time, mode.record.deflection,
-                            mode.fitted, (mode.motion_start, mode.motion_end),
-                            f'{args.bag}: {mode.yaml_snippet()}')
     if args.json:
         print(json.dumps({**(mode.as_json() if mode else {}),
                           **({'move': move} if mode else {}),
@@ -246,12 +319,34 @@ def report(args: argparse.Namespace, results: dict) -> None:
     print('parameters: {' + ', '.join(items) + '}')
 
 
+def write_plot(args: argparse.Namespace, mode: Optional[Identification]) -> int:
+    """The exit status after --plot's figure of the mode's fit: 2, with one line, when it
+    cannot be written after all (figures.figure_path_problem tried the path before the fit)."""
+    if args.plot is None or mode is None:
+        return 0
+    from cover_planner.figures import plot_identification
+    try:
+        plot_identification(args.plot, mode.record.time, mode.record.deflection,
+                            mode.fitted, (mode.motion_start, mode.motion_end),
+                            f'{args.bag}: {mode.yaml_snippet()}')
+    except (OSError, ValueError) as error:
+        sys.stderr.write(f"cover-identify: cannot write '{args.plot}': "
+                         f"{getattr(error, 'strerror', None) or error}\n")
+        return 2
+    return 0
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Exit 2 with one line when a part asked for (--only) or every part fails; a part
-    that fails beside one that succeeds is named in a warning line."""
+    """Exit 2 with one line when a part asked for (--only) or every part fails, or the bag
+    rules out an option (--move, --command-timeout); a part that fails beside one that
+    succeeds is named in a warning line."""
     args = _arguments(argv)
     try:
         results, failures = fit_parts(args)
+    except ChoiceError as error:
+        sys.stderr.write(f'cover-identify: error: --{error.name.replace("_", "-")} '
+                         f'{error.value:g}: {error.detail}\n')
+        return 2
     except (BagError, IdentificationError) as error:
         sys.stderr.write(f'cover-identify: {error}\n')
         return 2
@@ -264,11 +359,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return 2
     for part, text in failures.items():
         sys.stderr.write(f'cover-identify: warning: {part} not identified: {text}\n')
+    if args.plot is not None and 'mode' not in results:
+        sys.stderr.write(f'cover-identify: warning: --plot {args.plot} not written: the mode '
+                         f'was not identified\n')
     motor = results.get('motor', (None,))[0]
     if motor is not None and motor.misfit:
         sys.stderr.write(misfit_warning(motor))
     report(args, results)
-    return 0
+    return write_plot(args, results.get('mode', (None,))[0])
 
 
 if __name__ == '__main__':

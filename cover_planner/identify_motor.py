@@ -21,13 +21,16 @@ from typing import Optional
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 
-from cover_planner.identify import IdentificationError
+from cover_planner.identify import ChoiceError, IdentificationError, covariance
 from cover_planner.parameters import COMMAND_TIMEOUT as DRIVE_COMMAND_TIMEOUT, \
     SUPPLY_VOLTAGE
 
 #: the sim's defaults: the supply it clamps to (V) and its watchdog (s)
 MAX_VOLTAGE = SUPPLY_VOLTAGE.default
 COMMAND_TIMEOUT = DRIVE_COMMAND_TIMEOUT.default
+#: the smallest supply taken for a drive's (V): no drive resolves an output below a
+#: millivolt, and a clamp to 1e-100 V gave K1 = 8e-100, to 1e-300 V an overflow in the fit
+MIN_VOLTAGE = 1e-3
 #: joint_states received within this of their stamps: the recorder shares their clock (s)
 SAME_CLOCK_S = 1.0
 #: Tm search range (s) and grid density (points per decade)
@@ -111,10 +114,23 @@ def applied_input(command_time, voltage, max_voltage: float = MAX_VOLTAGE,
     0 V from command_timeout after a command that no other follows within that time. A
     non-finite command is dropped, as the drive drops it: the voltage before it holds.
     Commands at one instant: the last recorded wins."""
-    _positive('max_voltage', max_voltage)
+    check_supply(max_voltage)
     _positive('command_timeout', command_timeout)
     if not math.isfinite(command_delay):
         raise IdentificationError(f'command_delay must be finite, got {command_delay!r}')
+    t, u = _placed(command_time, voltage, command_delay)
+    u = np.clip(u, -max_voltage, max_voltage)
+    cut = np.append(np.diff(t) > command_timeout, True)
+    switch = np.concatenate((t, t[cut] + command_timeout))
+    level = np.concatenate((u, np.zeros(int(cut.sum()))))
+    order = np.argsort(switch, kind='stable')
+    return AppliedInput(switch[order], level[order])
+
+
+def _placed(command_time, voltage, command_delay: float = 0.0
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """The finite commands' instants (+ command_delay) in order, and their volts; of
+    commands at one instant, the last recorded."""
     t = np.asarray(command_time, dtype=float) + command_delay
     u = np.asarray(voltage, dtype=float)
     if t.size == 0:
@@ -126,12 +142,29 @@ def applied_input(command_time, voltage, max_voltage: float = MAX_VOLTAGE,
     order = np.argsort(t, kind='stable')
     t, u = t[order], u[order]
     keep = np.append(t[1:] != t[:-1], True)  # the last of equal instants
-    t, u = t[keep], np.clip(u[keep], -max_voltage, max_voltage)
-    cut = np.append(np.diff(t) > command_timeout, True)
-    switch = np.concatenate((t, t[cut] + command_timeout))
-    level = np.concatenate((u, np.zeros(int(cut.sum()))))
-    order = np.argsort(switch, kind='stable')
-    return AppliedInput(switch[order], level[order])
+    return t[keep], u[keep]
+
+
+def check_supply(max_voltage: float) -> None:
+    """IdentificationError unless max_voltage (V) is finite and at least MIN_VOLTAGE."""
+    _positive('max_voltage', max_voltage)
+    if max_voltage < MIN_VOLTAGE:
+        raise IdentificationError(f"max_voltage {max_voltage:g} V is below {MIN_VOLTAGE:g} V: "
+                                  f"no drive's supply")
+
+
+def check_watchdog(command_time, voltage, command_timeout: float) -> None:
+    """ChoiceError when command_timeout is shorter than the commands' median spacing: the
+    watchdog would cut every command to 0 V before the next came (a 1e-4 s watchdog on 1 ms
+    commands read K1 10 times too large, a 1e-9 s one left the fit nothing to start from)."""
+    t = _placed(command_time, voltage)[0]
+    if t.size < 2:
+        return
+    spacing = float(np.median(np.diff(t)))
+    if command_timeout < spacing:
+        raise ChoiceError('command_timeout', command_timeout,
+                          f"shorter than the commands' spacing ({spacing:.3g} s median): the "
+                          f'watchdog would cut each command to 0 V before the next')
 
 
 def receipt_instants(command_receipt, state_receipt, state_stamp) -> np.ndarray:
@@ -269,14 +302,21 @@ def _polish(model: _Model, time_constant: float) -> tuple[np.ndarray, np.ndarray
     """(K1, Tm, theta0, omega0[, uL]), their one-sigma deviations and the residual variance
     (rad^2)."""
     initial = model.parameters(time_constant)
+    if not (np.all(np.isfinite(initial)) and initial[0] != 0.0):
+        # K1 scales the solver's step: 0 (the applied voltage's response too faint for
+        # lstsq) is no start for it
+        raise IdentificationError(
+            f'the voltage as applied explains none of the motion: least squares give K1 = '
+            f'{initial[0]:.3g} rad/(V s) at Tm = {time_constant:.3g} s (check max_voltage '
+            f'and command_timeout)')
     # K1 and Tm relative to themselves; theta0 (rad), omega0 (rad/s), uL (V) at least 1
     floor = np.array([0.0, 0.0, 1.0, 1.0, 1.0])[:initial.size]
     fit = least_squares(model.residual, initial, jac='3-point', method='lm',
                         x_scale=np.abs(initial) + floor, xtol=1e-12, ftol=1e-12)
     count = fit.fun.size
     variance = 2.0 * fit.cost / max(count - initial.size, 1)
-    covariance = np.linalg.pinv(fit.jac.T @ fit.jac) * variance
-    return fit.x, np.sqrt(np.abs(np.diag(covariance))), variance * model.scale ** 2
+    spread = np.sqrt(np.abs(np.diag(covariance(fit.jac, variance, 'motor'))))
+    return fit.x, spread, variance * model.scale ** 2
 
 
 def fit_window(record: MotorRecord, applied: AppliedInput) -> tuple[np.ndarray, np.ndarray]:
@@ -324,6 +364,7 @@ def identify_motor(record: MotorRecord, max_voltage: float = MAX_VOLTAGE,
     does not know reads as a time constant about d longer (Tm + d, to first order)."""
     applied = applied_input(record.command_time, record.voltage, max_voltage, command_timeout,
                             command_delay)
+    check_watchdog(record.command_time, record.voltage, command_timeout)
     time, position = fit_window(record, applied)
     noise = _check_excitation(applied, position)
     model = _Model(applied, time, position, load)

@@ -100,8 +100,9 @@ def test_plot_writes_a_png(tmp_path, capsys):
     (['--angle-deg', '120', '--duration', '1e6', '--csv', '/tmp/never.csv'], '5e+09 rows'),
     (['--angle-deg', '120', '--csv', '/dev/full'], "'/dev/full'"),
     (['--angle-deg', '120', '--csv', ''], 'empty file name'),
-    (['--angle-deg', '120', '--plot', '/tmp/never.foo'], "'foo'"),
-    (['--angle-deg', '120', '--plot', '/tmp/never'], "not ''"),
+    (['--angle-deg', '120', '--plot', '/tmp/never.foo'], '--plot /tmp/never.foo: the name'),
+    (['--angle-deg', '120', '--plot', '/tmp/never'], '--plot /tmp/never: the name'),
+    (['--angle-deg', '120', '--plot', '/proc/never.png'], "cannot write '/proc/never.png'"),
     (['--angle-deg', '120', '--plot', '/tmp'], 'is a directory'),
     # the mode's options without a mode would be dropped unseen
     (['--angle-deg', '120', '--mode-damping', '-0.1'], '--mode-damping -0.1'),

@@ -5,8 +5,8 @@ import secrets
 import numpy as np
 import pytest
 
-from cover_planner.identify import FREE_DECAY, WHOLE_RECORD, IdentificationError, Record, \
-    identify, moves, one_move, resample
+from cover_planner.identify import FREE_DECAY, WHOLE_RECORD, ChoiceError, IdentificationError, \
+    Record, identify, moves, one_move, resample
 from cover_sim.synthetic_move import BOUNDS, DEFLECTION_NOISE, PERIOD, POSITION_NOISE, \
     draw_mode, move
 
@@ -104,6 +104,19 @@ def test_resample_fills_a_gap_and_keeps_the_mode():
     assert abs(identify(record).mode.frequency / 25.0 - 1.0) < 1e-3
 
 
+def test_non_finite_samples_are_dropped_and_their_gaps_filled():
+    """A NaN deflection made every residual NaN (scipy refused the fit), a NaN angle made
+    the hub look still (no motion): dropped as the motor fit drops them."""
+    truth = (25.0, 0.02, 0.3)
+    t, theta, q = move(*truth, np.random.default_rng(4))
+    theta, q = theta.copy(), q.copy()
+    theta[50::97], q[40::89] = np.nan, np.inf
+    record = resample(t, theta, t, q)
+    assert record.time.size == t.size
+    assert np.all(np.isfinite(record.position)) and np.all(np.isfinite(record.deflection))
+    assert max(abs(e) for e in relative_errors(identify(record), *truth)) < 1e-3
+
+
 @pytest.mark.parametrize('truth', [(30.0, 0.02, 0.3), (61.0, 0.01, 0.25)])
 def test_a_vibration_free_move_is_fitted_whole_and_says_so(truth):
     """A move planned for the mode leaves no free decay to fit alone, and the result says
@@ -168,8 +181,12 @@ def test_a_bag_with_two_moves_gives_the_mode_from_either():
         assert chosen == index
         errors = relative_errors(identify(part), *truth)
         assert max(abs(e) for e in errors) < 1e-3, (index, errors)
-    with pytest.raises(IdentificationError, match='no move 2: the record has 2 moves'):
+    with pytest.raises(ChoiceError, match=r'^move 2: the record has 2 moves \(0-1\)$'):
         one_move(record, 2)
+    part, _ = one_move(record, 0)
+    with pytest.raises(ChoiceError, match=r'^move -1: the record has 1 move \(0\)$') as caught:
+        one_move(part, -1)
+    assert (caught.value.name, caught.value.value) == ('move', -1)
 
 
 def test_a_hold_that_creeps_is_rest_between_moves_in_a_noise_free_record():

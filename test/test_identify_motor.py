@@ -5,6 +5,7 @@ of them (motor_bag), with stamped and unstamped commands; unusable and perturbed
 ROS."""
 import json
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -12,13 +13,14 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from cover_planner.identify import IdentificationError
+from cover_planner.bag import TYPESTORE, BagWriter
+from cover_planner.identify import ChoiceError, IdentificationError
 from cover_planner.identify_cli import main
 from cover_planner.identify_motor import MotorRecord, applied_input, identify_motor, \
     receipt_instants, unit_response
 from cover_planner.motor import MotorParameters
 from cover_planner.plant import motor_step
-from motor_bag import write
+from motor_bag import EPOCH, JOINT, write
 from cover_planner.vibration import Mode
 from cover_sim.synthetic_motor import PERIOD, Move, draw_motor, open_loop, record, record_with_tip
 
@@ -334,3 +336,208 @@ def test_perturbed_recordings_give_a_fit_or_a_clear_error(case):
         return
     assert math.isfinite(found.gain) and math.isfinite(found.time_constant)
     assert math.isfinite(found.gain_std) and found.gain > 0.0 and found.time_constant > 0.0
+
+
+# bad input to cover-identify: one line, exit 2, never a traceback -------------------------
+
+def raw_bag(folder, topics):
+    """A bag of (topic, type, [CDR bytes]) as cover-record writes it, messages 1 ms apart."""
+    bag = BagWriter(folder)
+    for topic, msgtype, messages in topics:
+        bag.add_topic(topic, msgtype, [])
+        for k, data in enumerate(messages):
+            bag.write(topic, int(EPOCH * 1e9) + k * 1_000_000, bytes(data))
+    bag.close()
+    return folder
+
+
+def cdr(msgtype, **fields):
+    return TYPESTORE.serialize_cdr(TYPESTORE.types[msgtype](**fields), msgtype)
+
+
+def motor_bag(folder):
+    """A small motor recording (its content does not matter where the bag is refused)."""
+    rng = np.random.default_rng(40)
+    return write(folder, record(draw_motor(rng), rng, move=Move(hold=0.05, after=0.05)))
+
+
+@pytest.fixture(scope='module')
+def both_bag(tmp_path_factory):
+    """A recording of the motor and the mode (30 Hz), one move, and the truth."""
+    rng = np.random.default_rng(31)
+    motor, mode = draw_motor(rng), Mode(30.0, 0.02, 0.3)
+    recorded, tip = record_with_tip(motor, mode, rng, move=Move(spikes=0))
+    return recorded, tip + rng.normal(0.0, 1e-6, tip.size), motor, mode
+
+
+def one_line(err):
+    return len(err.splitlines()) == 1 and err.endswith('\n')
+
+
+def test_a_bag_without_the_topics_says_what_it_holds(tmp_path, capsys):
+    """rosbags reads every topic for an empty list of connections: a bag of other topics, or
+    one recorded in a namespace and read without --namespace, ended in a KeyError."""
+    hello = cdr('std_msgs/msg/String', data='hi')
+    chatter = raw_bag(tmp_path / 'chatter', [('/chatter', 'std_msgs/msg/String', [hello])])
+    code, _, err = identify_cli(chatter, capsys=capsys)
+    assert code == 2 and one_line(err), err
+    assert err.startswith('cover-identify: nothing to identify: no tip deflection') and \
+        err.endswith('in the bag; it holds /chatter\n'), err
+    state = cdr('sensor_msgs/msg/JointState', header=TYPESTORE.types['std_msgs/msg/Header'](
+        stamp=TYPESTORE.types['builtin_interfaces/msg/Time'](sec=1, nanosec=0), frame_id=''),
+        name=[JOINT], position=np.array([0.1]), velocity=np.array([]), effort=np.array([]))
+    left = raw_bag(tmp_path / 'left', [('/left/joint_states', 'sensor_msgs/msg/JointState',
+                                        [state] * 3)])
+    for args in ([], ['--only', 'mode']):
+        code, _, err = identify_cli(left, *args, capsys=capsys)
+        assert code == 2 and one_line(err), err
+        assert err.endswith('; it holds /left/joint_states (--namespace /left?)\n'), err
+    code, _, err = identify_cli(motor_bag(tmp_path / 'bag'), '--namespace', 'right', capsys=capsys)
+    assert code == 2 and one_line(err), err
+    assert 'no right/cover/voltage_command messages' in err
+    assert err.endswith('it holds /cover/voltage_command, /joint_states (--namespace /?)\n'), err
+
+
+def test_non_finite_samples_are_dropped_from_the_mode_fit_as_from_the_motor_fit(
+        both_bag, tmp_path, capsys):
+    """A NaN deflection made the mode fit's residuals NaN (a scipy traceback), a NaN angle
+    took the hub for still ("no motion"); dropped, the gaps are interpolated. --plot writes
+    the figure once the mode is found."""
+    recorded, tip, motor, mode = both_bag
+    position, tip = np.array(recorded.position, float), tip.copy()
+    position[50::89] = np.nan
+    tip[::97] = np.nan
+    folder = write(tmp_path / 'nan', MotorRecord(recorded.command_time, recorded.voltage,
+                                                 recorded.state_time, position), tip=tip)
+    figure = tmp_path / 'fit.png'
+    code, table, err = identify_cli(folder, '--plot', str(figure), capsys=capsys)
+    assert code == 0 and err == '', err
+    snippet = yaml.safe_load(table.split('parameters: ')[1])
+    assert snippet == pytest.approx({'mode_frequency': mode.frequency,
+                                     'mode_damping': mode.damping, 'mode_lever': mode.lever,
+                                     'motor_gain': motor.gain,
+                                     'motor_time_constant': motor.time_constant}, rel=0.01)
+    assert figure.stat().st_size > 0
+
+
+@pytest.mark.parametrize('case, words', [
+    ('bad cdr', 'message 1 of /joint_states is not a valid sensor_msgs/msg/JointState: '),
+    ('wrong type', '/joint_states has type std_msgs/msg/Float64, expected '
+                   'sensor_msgs/msg/JointState'),
+    ('binary yaml', 'metadata.yaml is not UTF-8 text (byte 0x80 at offset 0)'),
+    ('bad yaml', 'Could not load YAML from'),  # rosbags' message, its first line
+    ('text yaml', 'Invalid bag metadata'),
+    ('header only', 'its data is damaged or cut short (TypeError: '),
+    ('header only file', 'its data is damaged or cut short (TypeError: '),
+    ('no metadata', 'a bag that cover-record (or ros2 bag record) did not close has none'),
+])
+def test_a_damaged_bag_is_one_line_naming_what_is_wrong(tmp_path, capsys, case, words):
+    """Each was a traceback (SerdeError, AttributeError, UnicodeDecodeError, TypeError), a
+    seven-line YAML error, a Python TypeError's text or a message naming the folder for the
+    missing metadata.yaml."""
+    folder = tmp_path / 'bag'
+    if case == 'bad cdr':
+        raw_bag(folder, [('/joint_states', 'sensor_msgs/msg/JointState', [b'\0\1\0\0\1\2'])])
+    elif case == 'wrong type':
+        raw_bag(folder, [('/joint_states', 'std_msgs/msg/Float64',
+                          [cdr('std_msgs/msg/Float64', data=1.0)])])
+    else:
+        motor_bag(folder)
+    metadata, data = folder / 'metadata.yaml', next(folder.glob('*.mcap'))
+    if case == 'binary yaml':
+        metadata.write_bytes(bytes(range(128, 256)))
+    elif case == 'bad yaml':
+        metadata.write_text('a: [1\n')
+    elif case == 'text yaml':
+        metadata.write_text('hello\n')
+    elif case.startswith('header only'):
+        data.write_bytes(data.read_bytes()[:8])  # the MCAP magic alone
+        folder = data if case.endswith('file') else folder
+    elif case == 'no metadata':
+        metadata.unlink()
+        words = f'no {metadata}: {words}'
+    code, _, err = identify_cli(folder, capsys=capsys)
+    assert code == 2 and one_line(err), err
+    assert err.startswith(f'cover-identify: cannot read the bag {folder}: ') and words in err, err
+
+
+@pytest.mark.parametrize('plot, args, words', [
+    ('/nonexistent/x.png', [], "cannot write '/nonexistent/x.png': No such file or directory"),
+    ('{tmp}/d.png', [], '--plot {tmp}/d.png: is a directory'),
+    ('{tmp}/x.foo', [], '--plot {tmp}/x.foo: the name must end in a format matplotlib writes'),
+    ('{tmp}/x', [], '--plot {tmp}/x: the name must end in a format matplotlib writes'),
+    ('', [], '--plot: empty file name'),
+    ('{tmp}/x.png', ['--only', 'motor'], '--plot {tmp}/x.png is for the mode: not with --only '
+                                         'motor'),
+])
+def test_a_plot_that_cannot_be_written_is_refused_before_the_bag_is_read(
+        tmp_path, capsys, plot, args, words):
+    """A missing folder, a directory or an unknown suffix were tracebacks after the whole
+    fit; no suffix wrote plot + '.png'; '' and --only motor were ignored without a word. The
+    bag does not exist here: the option is refused before it is read."""
+    (tmp_path / 'd.png').mkdir()
+    plot, words = plot.format(tmp=tmp_path), words.format(tmp=tmp_path)
+    code, out, err = identify_cli(tmp_path / 'no bag', '--plot', plot, *args, capsys=capsys)
+    assert code == 2 and out == '' and one_line(err), err
+    assert err.startswith(f'cover-identify: error: {words}'), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['d.png']  # the try left nothing
+
+
+def test_a_plot_without_a_mode_is_named_in_a_warning(tmp_path, capsys):
+    figure = tmp_path / 'x.png'
+    code, out, err = identify_cli(motor_bag(tmp_path / 'bag'), '--plot', str(figure),
+                                  capsys=capsys)
+    assert code == 0 and 'motor_gain' in out and not figure.exists()
+    assert err.splitlines()[-1] == (f'cover-identify: warning: --plot {figure} not written: '
+                                    f'the mode was not identified'), err
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--move', '5'], 'error: --move 5: the record has 1 move (0)'),
+    (['--move', '5', '--only', 'mode'], 'error: --move 5: the record has 1 move (0)'),
+    (['--move', '-1'], 'error: argument --move: -1: moves are numbered from 0'),
+    (['--move', '0', '--only', 'motor'], 'error: --move 0 is for the mode: not with --only motor'),
+    (['--command-timeout', '1e-9'], "error: --command-timeout 1e-09: shorter than the commands' "
+                                    'spacing (0.001 s median): the watchdog would cut each '
+                                    'command to 0 V before the next'),
+    (['--command-timeout', '1e-4', '--only', 'motor'], 'error: --command-timeout 0.0001: '
+                                                       "shorter than the commands' spacing"),
+    (['--max-voltage', '1e-300'], "error: argument --max-voltage: max_voltage 1e-300 V is below "
+                                  "0.001 V: no drive's supply"),
+])
+def test_options_the_bag_rules_out_are_errors_before_any_fit(both_bag, tmp_path, capsys, args,
+                                                             message):
+    """A missing move was a warning and exit 0 beside the motor; a negative one was taken;
+    a 1e-9 s watchdog was a scipy traceback, 1e-4 s a K1 10 times too large; a 1e-300 V
+    supply hung the motor fit. Refused before the fits (the mode's takes a second)."""
+    recorded, tip, _, _ = both_bag
+    folder = write(tmp_path / 'bag', recorded, tip=tip)
+    code, out, err = identify_cli(folder, *args, capsys=capsys)
+    assert code == 2 and out == '' and one_line(err), err
+    assert err.startswith(f'cover-identify: {message}'), err
+
+
+def test_a_watchdog_shorter_than_the_commands_spacing_is_refused_by_the_fit_too():
+    rng = np.random.default_rng(41)
+    rec = record(draw_motor(rng), rng, move=Move(hold=0.05, after=0.05))
+    with pytest.raises(ChoiceError, match=r"command_timeout 0.0005: shorter than the commands' "
+                                          r'spacing \(0.001 s median\)'):
+        identify_motor(rec, command_timeout=5e-4)
+    assert identify_motor(rec, command_timeout=2e-3).gain > 0.0
+
+
+def test_a_fit_whose_jacobian_overflows_is_refused_not_left_to_hang(monkeypatch):
+    """Below the supply floor (lifted here), a 1e-300 V clamp overflowed J^T J, and pinv's
+    SVD of it ran for minutes; now one clear error and no RuntimeWarning."""
+    monkeypatch.setattr('cover_planner.identify_motor.MIN_VOLTAGE', 0.0)
+    rng = np.random.default_rng(42)
+    rec = record(draw_motor(rng), rng)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        with pytest.raises(IdentificationError, match='the motor fit is degenerate: its '
+                                                      'Jacobian overflows'):
+            identify_motor(rec, max_voltage=1e-300)
+    assert not [w for w in caught if issubclass(w.category, RuntimeWarning)], caught
+    with pytest.raises(IdentificationError, match='max_voltage 1e-300 V is below 0.001 V'):
+        monkeypatch.undo()
+        identify_motor(rec, max_voltage=1e-300)

@@ -8,6 +8,7 @@ import secrets
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -273,18 +274,67 @@ def test_a_killed_recorder_loses_at_most_the_last_chunk(tmp_path):
 
 @pytest.mark.parametrize('args, words', [
     (['{folder}'], 'exists already'),
+    ([''], 'empty folder name'),
     (['{new}', 'bad topic'], "bad topic name 'bad topic'"),
+    # valid as names, but rcl cannot resolve them ({{}} is format's escape of a brace)
+    (['{new}', '/a//b'], "bad topic name '/a//b': topic name must not contain repeated '/'"),
+    (['{new}', '{{foo}}/x'], "bad topic name '{foo}/x': unknown substitution: {foo}"),
+    (['{new}', 'joint_states', '{{ns}}/x'], "bad topic name '{ns}/x'"),  # // in namespace /
     (['{new}', '--ros-args', '--bad'], "bad ROS arguments: ['--bad']"),
     (['{new}', '--ros-args', '--params-file', '{folder}/none.yaml'],
      "bad ROS arguments: Failed to parse ROS arguments: Couldn't parse params file"),
+    (['{new}', '--ros-args', '-r', '__ns:=bad'],
+     "Couldn't parse remap rule: '-r __ns:=bad' (expected FROM:=TO"),
 ])
 def test_bad_input_exits_2_with_one_line(tmp_path, args, words):
     args = [a.format(folder=tmp_path, new=tmp_path / 'new') for a in args]
     process = subprocess.run([str(BIN / 'cover-record'), *args], env=env(), capture_output=True,
-                             text=True, timeout=60)
+                             text=True, timeout=60, cwd=tmp_path)
     assert process.returncode == 2
     assert words in process.stderr and len(process.stderr.strip().splitlines()) == 1
-    assert not (tmp_path / 'new').exists()
+    assert 'lexeme' not in process.stderr  # rcl's parser internals
+    assert not any(tmp_path.iterdir())
+
+
+def stop_once_said(recorder, words, timeout=30.0):
+    """Wait for a stderr line holding words, then SIGINT: (exit status, stdout, stderr)."""
+    watchdog = threading.Timer(timeout, recorder.kill)  # a recorder that never says it
+    watchdog.start()
+    try:
+        err = ''
+        while words not in err and recorder.poll() is None:
+            err += recorder.stderr.readline()
+        recorder.send_signal(signal.SIGINT)
+        err += recorder.stderr.read()
+        out = recorder.stdout.read()
+        return recorder.wait(), out, err
+    finally:
+        watchdog.cancel()
+
+
+def test_a_topic_given_twice_is_recorded_once(tmp_path):
+    """Also when names meet only once resolved: /rosout, which the recorder publishes."""
+    recorder = record(tmp_path / 'bag', 'rosout', '/rosout', 'log',
+                      '--ros-args', '-r', 'log:=/rosout')
+    code, out, err = stop_once_said(recorder, 'recording /rosout (')
+    assert code == 0, err
+    assert "/rosout is given 3 times ('rosout', '/rosout', 'log'): recorded once" in err
+    info = yaml.safe_load((tmp_path / 'bag' / 'metadata.yaml').read_text())
+    topics = info['rosbag2_bagfile_information']['topics_with_message_count']
+    assert [t['topic_metadata']['name'] for t in topics] == ['/rosout']
+
+
+def test_an_idle_recorder_says_what_it_waits_for_and_that_nothing_came(tmp_path):
+    recorder = record(tmp_path / 'bag', 'cover/nobody_publishes', 'cover/nor_this')
+    code, out, err = stop_once_said(
+        recorder, 'waiting for /cover/nobody_publishes, /cover/nor_this')
+    assert code == 0, err
+    assert 'wrote' in out
+    [warning] = [line for line in err.splitlines() if 'warning' in line]
+    assert warning == ('cover-record: warning: no messages recorded: no publisher appeared '
+                       'for /cover/nobody_publishes, /cover/nor_this')
+    info = yaml.safe_load((tmp_path / 'bag' / 'metadata.yaml').read_text())
+    assert info['rosbag2_bagfile_information']['message_count'] == 0  # a valid, empty bag
 
 
 SHARE = Path(sys.prefix) / 'share'
