@@ -9,6 +9,7 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 from typing import Optional, Sequence
 
@@ -37,11 +38,21 @@ MODE_OPTIONS = (('mode-frequency', 'HZ', None, "the cover's first mode (Hz); wit
                  'relative half-width of the band the bound must hold over'))
 
 
-class _Parser(argparse.ArgumentParser):
-    """Bad options end with status 2 and one line on standard error."""
+#: a negative number as an option's value, exponents included ('-1e2'): argparse's own
+#: pattern (3.11, 3.12) takes '-1e2' for an option and says "expected one argument"
+NEGATIVE_NUMBER = re.compile(r'^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$')
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """Bad options end with status 2 and one line on standard error, 'PROG: error: ...';
+    negative numbers in any float notation are values."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        sys.stderr.write(f'cover-plan: error: {message}\n')
+        sys.stderr.write(f'{self.prog}: error: {message}\n')
         raise SystemExit(2)
 
 
@@ -56,7 +67,7 @@ def _number(text: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog='cover-plan', description=__doc__)
+    parser = OneLineParser(prog='cover-plan', description=__doc__)
     parser.add_argument('--angle-deg', type=_number, required=True,
                         help='signed move, target - start (deg)')
     parser.add_argument('--start-deg', type=_number, default=0.0, help='start angle (deg)')

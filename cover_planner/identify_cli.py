@@ -21,6 +21,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from cover_planner.bag import BagError, BagTopics, read_topics
+from cover_planner.cli import OneLineParser
 from cover_planner.identify import WHOLE_RECORD, ChoiceError, Identification, \
     IdentificationError, identify, one_move, resample
 from cover_planner.identify_motor import COMMAND_TIMEOUT, MAX_VOLTAGE, MotorIdentification, \
@@ -37,14 +38,6 @@ TOPIC_TYPES = {JOINT_STATES: ('sensor_msgs/msg/JointState',),
                VOLTAGE_COMMAND: ('sensor_msgs/msg/JointState', 'std_msgs/msg/Float64')}
 #: of the topics a bag holds instead of the wanted ones, this many are named
 NAMED_TOPICS = 8
-
-
-class _Parser(argparse.ArgumentParser):
-    """Bad options end with status 2 and one line on standard error."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        sys.stderr.write(f'cover-identify: error: {message}\n')
-        raise SystemExit(2)
 
 
 def stamp(message) -> float:
@@ -218,8 +211,8 @@ def check_options(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
 
 
 def _arguments(argv: Optional[Sequence[str]]) -> argparse.Namespace:
-    parser = _Parser(prog='cover-identify', description=__doc__,
-                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = OneLineParser(prog='cover-identify', description=__doc__,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('bag', metavar='BAG', type=Path, help='rosbag2 folder (MCAP)')
     parser.add_argument('--json', action='store_true', help='one JSON object, SI units')
     parser.add_argument('--only', choices=PARTS, default=None,

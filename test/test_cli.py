@@ -67,6 +67,12 @@ def test_csv_time_series(tmp_path, capsys):
     assert np.abs(data[:, 3]).max() == pytest.approx(math.radians(17280), rel=1e-6)
 
 
+def test_negative_numbers_in_any_float_notation_are_values(capsys):
+    """argparse alone takes '-1e2' for an option ("expected one argument")."""
+    assert run_json(capsys, '--angle-deg', '-1.2e2', '--start-deg', '-.5')['angle_rad'] == \
+        pytest.approx(math.radians(-120.0), rel=1e-15)
+
+
 def test_plot_writes_a_png(tmp_path, capsys):
     path = tmp_path / 'fig.png'
     assert main(['--angle-deg', '120', '--plot', str(path)]) == 0
