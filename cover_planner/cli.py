@@ -115,11 +115,11 @@ def request_from(args: argparse.Namespace) -> PlanRequest:
     start, angle = math.radians(args.start_deg), math.radians(args.angle_deg)
     if angle == 0.0:
         raise ValueError(f'--angle-deg {args.angle_deg!r} is too small to move (0 rad)')
-    moved = math.degrees((start + angle) - start)
-    if abs(math.radians(moved) - angle) > ANGLE_TOLERANCE:
+    moved = (start + angle) - start
+    if abs(moved - angle) > ANGLE_TOLERANCE:
         raise ValueError(f'--start-deg {args.start_deg:g} is too large for --angle-deg '
                          f'{args.angle_deg:g} to be planned as asked: floats there would move '
-                         f'{moved:.10g} deg')
+                         f'{math.degrees(moved):.10g} deg')
     duration = PAPER_DURATION if args.duration is None else args.duration
     mode = mode_settings(args)
     return PlanRequest(start=start, target=start + angle,

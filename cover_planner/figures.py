@@ -13,6 +13,7 @@ import matplotlib
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.backend_bases import FigureCanvasBase  # noqa: E402
 import numpy as np  # noqa: E402
 
 from cover_planner.profile import Profile  # noqa: E402
@@ -30,8 +31,7 @@ def figure_path_problem(flag: str, path: str) -> Optional[str]:
     target = Path(path)
     if target.is_dir():
         return f'{flag} {path}: is a directory'
-    formats = sorted(plt.figure().canvas.get_supported_filetypes())
-    plt.close('all')
+    formats = sorted(FigureCanvasBase.get_supported_filetypes())
     if target.suffix[1:].lower() not in formats:
         return (f'{flag} {path}: the name must end in a format matplotlib writes, one of .'
                 + ', .'.join(formats))

@@ -190,9 +190,10 @@ class _NotComputed(Exception):
 def _computed(result: PlanResult) -> PlanResult:
     """result, once its points are known to be computed in floats: checked by building them
     only where its scale is outside MODERATE (a move of 1e304 rad in 0.2 s, or of 1e298 rad
-    in 1 ns), so that ordinary plans pay next to nothing."""
+    in 1 ns), so that ordinary plans pay next to nothing. A shaped plan (no profile) has
+    its points already, checked when they were built."""
     profile = result.profile
-    if result.status is not PlanStatus.OK or profile is not None and _moderate(profile):
+    if result.status is not PlanStatus.OK or profile is None or _moderate(profile):
         return result
     try:
         result.points()
