@@ -54,6 +54,7 @@ controller:
     max_position: 2.144395102393195
     thread_priority: 50                 # SCHED_FIFO of the 1 kHz loop; 0 = ordinary
     command_lead: 0.003                 # s: each period's voltage applies at grid + this
+    fitted_command_lead: 0.008          # s: the lead once motor_learning confirmed the motor
     idle_rate_hz: 20.0                  # at rest; 0 = full rate always
 
 sim:

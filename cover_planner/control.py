@@ -10,7 +10,8 @@ a Python process that shares two cores with the sim.
 In realtime the controller wakes on a fixed grid of period instants (PeriodGrid)
 and computes each period's voltage for the instant grid + command_lead, at which
 the drive applies it (CommandSchedule): late wakes, delivery delay and short
-stalls of the machine then no longer reach the plant's input.
+stalls of the machine then no longer reach the plant's input. Once the on-line fit
+has confirmed the motor, motions take the longer fitted_command_lead.
 
 States: idle -> moving -> succeeded | aborted (codes.MotionState). Each state
 change is queued as a codes.Event (level, reason, text, status values at that
@@ -75,6 +76,11 @@ class ControlSettings:
     # 50 ms leaves the sim's 0.1 s command_timeout half of it as margin for a stall
     idle_rate_hz: float = 20.0
     learning: LearningSettings = LearningSettings()
+    # the lead from the first motion after the on-line fit confirmed the motor: the
+    # prediction over the commands in flight is then right, and a stall up to the lead
+    # (less the wake jitter) no longer reaches the plant; with the motor 10 % off, a lead
+    # of 8 ms rather than 3 rang the first move at 28 um instead of 5 (bench_lead.py)
+    fitted_command_lead: float = 0.008
 
     def __post_init__(self) -> None:
         if self.derivative not in DERIVATIVES:
@@ -85,7 +91,7 @@ class ControlSettings:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f'{name} must be finite and > 0, got {value!r}')
-        for name in ('command_lead', 'idle_rate_hz'):
+        for name in ('command_lead', 'fitted_command_lead', 'idle_rate_hz'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f'{name} must be finite and >= 0, got {value!r}')
@@ -196,6 +202,14 @@ class ControlLaw:
         """The motor the feedforward and the prediction use: the configured one, or the fit
         of it to this cover's moves (learning.py)."""
         return self._fit.model if self.settings.learning.enabled else self.settings.model
+
+    @property
+    def command_lead(self) -> float:
+        """The lead a motion starting now takes (s): fitted_command_lead once the on-line fit
+        has confirmed the motor, else command_lead."""
+        settings = self.settings
+        confirmed = settings.learning.enabled and self._fit.confirmed
+        return settings.fitted_command_lead if confirmed else settings.command_lead
 
     # inputs -----------------------------------------------------------------------------
     def feedback(self, position: float, velocity: float, stamp: int) -> Optional[Event]:
@@ -553,23 +567,28 @@ class PeriodStats:
 
 class CommandSchedule:
     """The controller's realtime wakes: for every grid instant g that has come, the law's
-    voltage for g + command_lead, sent stamped with that instant while it is still ahead
+    voltage for g + lead, sent stamped with that instant while it is still ahead
     (interface.md, cover/voltage_command); after a stall, every missed period whose instant
-    is still ahead. At rest, one command per idle period."""
+    is still ahead. At rest, one command per idle period. The lead (lead_ns) is the law's
+    command_lead as a motion starts, kept until the next one."""
 
     def __init__(self, law: ControlLaw) -> None:
         self.law = law
         self.stats = PeriodStats()
         self.grid = PeriodGrid(law.settings.period_ns)
+        self.lead_ns = self._law_lead_ns()
 
     def configure(self, settings: ControlSettings) -> None:
         self.law.configure(settings)
         if settings.period_ns != self.grid.period_ns:
             self.grid = PeriodGrid(settings.period_ns)
+        if self.law.state != MOVING:
+            self.lead_ns = self._law_lead_ns()
 
-    @property
-    def lead_ns(self) -> int:
-        return round(self.law.settings.command_lead * 1e9)
+    def _law_lead_ns(self) -> int:
+        # taken at a motion's start and kept through it: a lead that grew mid-motion would
+        # leave the instants it skips to the drive's hold
+        return round(self.law.command_lead * 1e9)
 
     @property
     def idle_period_ns(self) -> int:
@@ -579,7 +598,7 @@ class CommandSchedule:
     def first_instant(self, now: int) -> int:
         """When a trajectory accepted now starts: the first command instant to come."""
         self.grid.resume(now)
-        lead = self.lead_ns
+        lead = self.lead_ns = self._law_lead_ns()
         return max(self.grid.next, self.grid.ceil(now - lead + 1)) + lead
 
     def wake(self, now: int) -> list[tuple[int, float]]:

@@ -16,8 +16,11 @@ the move the feedforward itself is right and the correction stays small.
 
 The estimate is used once its standard errors (from the fit's own residual) are below
 `precision` of the value, and is clipped to within `bound` of the configured model, so
-a poorly excited or disturbed fit cannot take the feedforward far. Pure Python, a few
-scalar operations per sample: this runs in the 1 kHz control period.
+a poorly excited or disturbed fit cannot take the feedforward far. A fit that is precise
+and inside the bound confirms the motor (MotorFit.confirmed): the controller's prediction
+over its commands in flight is then right, and it stamps them a longer lead ahead
+(control.ControlSettings.fitted_command_lead). Pure Python, a few scalar operations per
+sample: this runs in the 1 kHz control period.
 """
 from __future__ import annotations
 
@@ -88,6 +91,7 @@ class MotorFit:
         self._yy = 0.0
         self.samples = 0
         self.model = self.prior
+        self.confirmed = False  # the last refit was precise and inside the bound
 
     def add(self, dtheta: float, domega: float, integral: float, dt: float) -> None:
         """One interval between feedback samples; refits the model when it is precise."""
@@ -127,15 +131,17 @@ class MotorFit:
         limit = self.settings.precision
         if variance * c00 / det > (limit * gain) ** 2 or \
                 variance * c11 / det > (limit * time_constant) ** 2:
+            self.confirmed = False  # the samples no longer agree on one motor
             return
         prior = self.prior
         if abs(gain / prior.gain - 1.0) <= limit and \
                 abs(time_constant / prior.time_constant - 1.0) <= limit:
-            self.model = prior  # as configured, within what the fit can tell
+            self.model, self.confirmed = prior, True  # as configured, within what it can tell
             return
         bound = self.settings.bound
         self.model = replace(prior, gain=_clip(gain, prior.gain, bound),
                              time_constant=_clip(time_constant, prior.time_constant, bound))
+        self.confirmed = self.model.gain == gain and self.model.time_constant == time_constant
 
 
 def _clip(value: float, nominal: float, bound: float) -> float:

@@ -219,13 +219,15 @@ class StampedLoop:
     grid instant (or not at all during `stalls`), a command reaches the drive `delivery` ns
     after it is sent, the drive applies it at its stamp; feedback is the drive's state."""
 
-    def __init__(self, lead=0.003, jitter=60_000, delivery=150_000, offset=0.0, **settings):
+    def __init__(self, lead=0.003, jitter=60_000, delivery=150_000, offset=0.0,
+                 motor=MotorParameters(), **settings):
         from cover_planner.control import CommandSchedule
         from cover_planner.vibration import Mode
         from cover_sim.drive import Drive
         self.law = ControlLaw(ControlSettings(command_lead=lead, **settings))
         self.schedule = CommandSchedule(self.law)
-        self.drive = Drive(Plant(MotorParameters(), Mode(30.0, 0.02, 0.3), position=offset), T0)
+        self.drive = Drive(Plant(motor, Mode(30.0, 0.02, 0.3), position=offset), T0)
+        self.periods = 0  # the periods the moves so far have run
         self.jitter, self.delivery = jitter, delivery
         self.in_flight, self.tips, self.sent = [], [], []
         self.law.feedback(offset, 0.0, T0)
@@ -242,15 +244,18 @@ class StampedLoop:
         self.sent.append((now + self.jitter, commands))
         self.in_flight += [(now + self.jitter + self.delivery, at, v) for at, v in commands]
 
-    def move(self, periods=1500, stalls=()):
-        """A mode-aware open from period 100; the residual (m) over its 0.5 s window."""
-        points = mode_points()
-        start = None
-        for k in range(1, periods):
-            if any(first <= k < first + length for first, length in stalls):
+    def move(self, periods=1500, stalls=(), points=None):
+        """A mode-aware open (or points) from period 100 of the move; the residual (m) over
+        its 0.5 s window. A second move follows the first: periods and stalls count from
+        its own start."""
+        points = points or mode_points()
+        start, before = None, self.periods
+        self.periods += periods - 1
+        for k in range(before + 1, before + periods):
+            if any(first <= k - before < first + length for first, length in stalls):
                 continue
             now = T0 + k * MS
-            if k == 100:
+            if k == before + 100:
                 start = self.schedule.first_instant(now)
                 self.law.accept(points, now, start)
             self.wake(now)
@@ -302,6 +307,26 @@ def test_the_grid_never_rephases_and_a_stall_shorter_than_the_lead_loses_nothing
     assert len(stamps) == len(set(stamps))
 
 
+def test_once_the_fit_confirms_the_motor_a_stall_past_command_lead_no_longer_rings():
+    """The first move, with the motor 10 % off the model, takes command_lead (3 ms): a
+    longer lead would predict over the wrong model. The fit confirms the motor during it,
+    and the next move takes fitted_command_lead (8 ms), through which a 6 ms stall leaves
+    the 0.33 um of an undisturbed move; at 3 ms (no fit) the same stall rings it at 100 um."""
+    from cover_planner.learning import LearningSettings
+    from cover_planner.vibration import Mode
+    close = plan(PlanRequest(MOVE, 0.0, 0.2, mode=Mode(30.0, 0.02, 0.3))).vibration.points
+    motor = MotorParameters(gain=MotorParameters().gain * 1.1)
+    residuals = {}
+    for learning in (True, False):
+        loop = StampedLoop(motor=motor, jitter=0, learning=LearningSettings(enabled=learning))
+        loop.move()
+        assert loop.schedule.lead_ns == 3 * MS
+        residuals[learning] = loop.move(points=close, stalls=[(180, 6)])
+        assert loop.law.state == SUCCEEDED
+        assert loop.schedule.lead_ns == (8 if learning else 3) * MS
+    assert residuals[True] < 0.5e-6 < 50e-6 < residuals[False], residuals
+
+
 def test_a_stall_longer_than_the_lead_counts_the_missed_periods():
     loop = StampedLoop(lead=0.003, jitter=0)
     loop.move(periods=400, stalls=[(150, 10)])
@@ -334,6 +359,6 @@ def test_at_rest_the_controller_wakes_at_idle_rate_and_a_trajectory_brings_full_
     assert len(resting) == 25  # 0.5 s at 50 Hz, one command each
     now = T0 + 1500 * MS
     start = loop.schedule.first_instant(now + 300_000)
-    assert start - now <= MS + 3 * MS  # the next grid instant, plus the lead
+    assert start - now <= MS + loop.schedule.lead_ns  # the next grid instant, plus the lead
     loop.law.accept(points(MOVE, 0.0), now + 300_000, start)
     assert loop.schedule.idle_period_ns == 0

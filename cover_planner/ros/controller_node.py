@@ -4,8 +4,9 @@ A thin adapter around control.ControlLaw. In realtime the control period
 runs on a thread of its own that sleeps until the next instant of a fixed
 grid (control.CommandSchedule), and joint_states is read from its queue once
 per period (polling.Polled), so no executor callback runs at 1 kHz; each
-period's voltage is computed for grid + command_lead and published stamped
-with that instant. At rest it wakes at idle_rate_hz, at once on a
+period's voltage is computed for grid + the lead (command_lead, or
+fitted_command_lead once motor_learning has confirmed the motor) and published
+stamped with that instant. At rest it wakes at idle_rate_hz, at once on a
 trajectory, and on each joint_states message: one that shows the cover moving
 brings full rate back within a period of its arrival. Services, parameters
 and trajectories go through the executor as usual. With use_sim_time the
@@ -85,7 +86,11 @@ PARAMS = [
     MAX_POSITION.described('upper end of the travel: a trajectory that reaches above it '
                            'is refused (rad)'),
     Param('command_lead', DEFAULTS.command_lead, 'realtime: each period\'s voltage is stamped '
-          'to apply this long after its grid instant (s)', 0.0, 0.1),
+          'to apply this long after its grid instant, until motor_learning has confirmed the '
+          'motor (s)', 0.0, 0.1),
+    Param('fitted_command_lead', DEFAULTS.fitted_command_lead, 'realtime: the lead of the '
+          'motions that start after motor_learning\'s fit has confirmed the motor (s)',
+          0.0, 0.1),
     IDLE_RATE_HZ.described('realtime: wakes and commands per second while the cover rests '
                            '(0 = full rate always)'),
 ]
@@ -104,7 +109,8 @@ def control_settings(values: dict[str, Any]) -> ControlSettings:
                            LearningSettings(values['motor_learning'],
                                             values['motor_learning_bound'],
                                             values['motor_learning_precision'],
-                                            values['motor_learning_takeover']))
+                                            values['motor_learning_takeover']),
+                           fitted_command_lead=values['fitted_command_lead'])
 
 
 class Controller(Node):
@@ -255,7 +261,7 @@ class Controller(Node):
                 'state': law.state,
                 'rate_hz': settings.idle_rate_hz if self._schedule.idle_period_ns else
                 settings.rate_hz,
-                'command_lead_s': settings.command_lead,
+                'command_lead_s': self._schedule.lead_ns * NS,
                 'periods': stats.periods, 'late_periods': stats.late,
                 'missed_periods': stats.missed,
                 'worst_lateness_s': lateness * NS, 'worst_feedback_age_s': age * NS,
@@ -263,7 +269,7 @@ class Controller(Node):
             }
         if self._simulated:
             return Report(Level.OK, f'simulated time, {law.state}', {'state': law.state})
-        late = lateness * NS > settings.command_lead  # a command missed its instant
+        late = lateness * NS > values['command_lead_s']  # a command missed its instant
         text = f'{law.state}, {values["late_periods"]} late and {values["missed_periods"]} ' \
                f'missed of {values["periods"]} periods'
         return Report(Level.WARN if late else Level.OK, text, values)
