@@ -3,9 +3,12 @@ processes (doc/vibration.md): the sim carries the example mode (30 Hz, zeta 0.02
 paper gives none), the planner plans rigid or for that mode.
 
     .venv/bin/python bench/bench_vibration_moves.py [--moves 6] [--plans aware] [--busy 2]
-        [--controller motor_learning=false ...]
+        [--io] [--controller motor_learning=false ...]
 
 --busy N runs N busy loops (one Python process each) beside the deployment for the moves.
+--io runs a bystander that writes 200 MB files with fsync and starts short processes, as a
+logger or a recorder on the same computer does: the kernel paths it takes stall even the
+SCHED_FIFO loops here by 3-12 ms (bench_freeze.py beside it: 135 wake-ups over 3 ms in 20 s).
 
 Residual: max |q| over [t3, t3 + 0.5 s] after the trajectory's start, from
 cover/tip_deflection as a client process receives it (interface.md).
@@ -13,15 +16,31 @@ cover/tip_deflection as a client process receives it (interface.md).
 import argparse
 import math
 import os
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 from bench_loop import Processes  # noqa: E402
 
 DOMAIN = 95
+#: --io's bystander: 200 MB written and synced, 50 short processes, again
+IO_BYSTANDER = '''
+import os, subprocess, sys
+block, path = bytes(1 << 20), sys.argv[1]
+while True:
+    with open(path, 'wb') as file:
+        for _ in range(200):
+            file.write(block)
+        file.flush()
+        os.fsync(file.fileno())
+    for _ in range(50):
+        subprocess.run(['true'])
+    os.remove(path)
+'''
 MODE = ('-p', 'mode_frequency:=30.0', '-p', 'mode_damping:=0.02', '-p', 'mode_lever:=0.3')
 
 
@@ -59,6 +78,7 @@ def main() -> None:
     parser.add_argument('--moves', type=int, default=6)
     parser.add_argument('--plans', choices=('both', 'aware', 'rigid'), default='both')
     parser.add_argument('--busy', type=int, default=0, help='busy loops beside the moves')
+    parser.add_argument('--io', action='store_true', help='a disk-writing bystander beside them')
     parser.add_argument('--controller', nargs='*', default=[], metavar='NAME=VALUE',
                         help='controller parameters, e.g. motor_learning=false')
     args = parser.parse_args()
@@ -66,6 +86,10 @@ def main() -> None:
              if args.plans in ('both', label)]
     busy = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
             for _ in range(args.busy)]
+    folder = tempfile.mkdtemp(prefix='bench_io_')  # on the disk /tmp is on, not in memory
+    if args.io:
+        busy.append(subprocess.Popen([sys.executable, '-c', IO_BYSTANDER,
+                                      os.path.join(folder, 'bystander')]))
     load = os.getloadavg()[0]
     try:
         print(f'{"plan":<7} {"move":<6} {"state":<10} {"max track err (deg)":>19} '
@@ -83,7 +107,10 @@ def main() -> None:
     finally:
         for process in busy:
             process.kill()
-    print(f'three processes, realtime, {args.busy} busy loops; load average {load:.2f} before, '
+            process.wait()
+        shutil.rmtree(folder)
+    print(f'three processes, realtime, {args.busy} busy loops, {"an" if args.io else "no"} I/O '
+          f'bystander; load average {load:.2f} before, '
           f'{os.getloadavg()[0]:.2f} after; requirement: residual <= 5 um')
 
 
