@@ -17,16 +17,13 @@ import random
 import statistics
 from dataclasses import replace
 
+from bench_lead import MODE, MS, T0, drive_to
 from cover_planner.control import CommandSchedule, ControlLaw, ControlSettings
 from cover_planner.motor import MotorParameters
 from cover_planner.plan import PlanRequest, plan
 from cover_planner.plant import Plant
-from cover_planner.vibration import Mode
 from cover_sim.drive import Drive
 
-MS = 1_000_000
-T0 = 10**15
-MODE = Mode(30.0, 0.02, 0.3)
 MOVE = math.radians(120.0)
 #: the periods each move starts at, and the one at which the second move's lead is set
 STARTS, SET_LEAD, PERIODS = (100, 1500), 1400, 2600
@@ -44,11 +41,7 @@ def moves(motor, fitted_lead_ms, stall_ms, noise, seed, plans):
     stall_at = STARTS[1] + rng.randint(20, 180)
     for k in range(1, PERIODS):
         now = T0 + k * MS
-        for item in [i for i in in_flight if i[0] <= now]:
-            in_flight.remove(item)
-            drive.submit(item[2], item[1], item[0])
-        drive.advance_to(now)
-        tips.append((now, drive.plant.deflection))
+        drive_to(drive, in_flight, tips, now)
         law.feedback(drive.plant.position + rng.gauss(0.0, noise), drive.plant.velocity, now)
         if k == SET_LEAD:
             schedule.configure(replace(law.settings, fitted_command_lead=fitted_lead_ms * 1e-3))

@@ -35,11 +35,7 @@ def move(points, lead_ms, motor, jitter_us, delivery_us, stall_ms, seed):
     stall_at = 100 + rng.randint(20, 180)  # somewhere in the move
     for k in range(1, 1000):
         now = T0 + k * MS
-        for item in [i for i in in_flight if i[0] <= now]:
-            in_flight.remove(item)
-            drive.submit(item[2], item[1], item[0])
-        drive.advance_to(now)
-        tips.append((now, drive.plant.deflection))
+        drive_to(drive, in_flight, tips, now)
         law.feedback(drive.plant.position, drive.plant.velocity, now)
         if stall_at <= k < stall_at + stall_ms:
             continue  # the controller's process is stopped; the drive goes on
@@ -52,6 +48,16 @@ def move(points, lead_ms, motor, jitter_us, delivery_us, stall_ms, seed):
     end = start + round(points.duration * 1e9)
     residual = max(abs(q) for t, q in tips if end <= t <= end + 500 * MS)
     return residual, math.degrees(law.motion.max_error), drive.late
+
+
+def drive_to(drive, in_flight, tips, now):
+    """The drive's step to now: the commands in flight that arrived, then the tip's
+    deflection recorded."""
+    for item in [i for i in in_flight if i[0] <= now]:
+        in_flight.remove(item)
+        drive.submit(item[2], item[1], item[0])
+    drive.advance_to(now)
+    tips.append((now, drive.plant.deflection))
 
 
 def main():
