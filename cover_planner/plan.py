@@ -12,6 +12,8 @@ from enum import Enum, StrEnum
 from functools import cached_property
 from typing import Optional
 
+import numpy as np
+
 from cover_planner.limits import UNITS, Limits
 from cover_planner.optimal import fits, limited_optimum, minimum_time, optimal_profile, \
     shortest_duration, slowed_down
@@ -196,7 +198,9 @@ def _computed(result: PlanResult) -> PlanResult:
     if result.status is not PlanStatus.OK or profile is None or _moderate(profile):
         return result
     try:
-        result.points()
+        # the overflow this looks for is reported as PlanStatus.OVERFLOW, not as warnings
+        with np.errstate(over='ignore', invalid='ignore', divide='ignore'):
+            result.points()
     except ValueError as error:
         raise _NotComputed from error
     return result

@@ -1,5 +1,6 @@
 """The true optimum (closed form), the optimum under limits, and min-time mode."""
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -289,8 +290,10 @@ def test_limits_too_small_to_compute_are_refused_by_name_not_raised(name):
 @pytest.mark.parametrize('angle, duration', [(math.radians(1e306), 0.2), (1e298, 1e-9)])
 def test_a_move_whose_points_overflow_is_refused_not_planned(angle, duration):
     """Its peaks are finite, or nearly, but its points are not: overflow, not an ok plan
-    whose points() raises."""
-    result = plan(PlanRequest(0.0, angle, duration))
+    whose points() raises, and said by the code alone, not by numpy's warnings too."""
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        result = plan(PlanRequest(0.0, angle, duration))
     assert result.status is PlanStatus.OVERFLOW
     assert f'{angle:g} rad in {duration:g} s' in result.message
 
