@@ -34,8 +34,9 @@ from cover_planner.travel import Travel, check_timing
 
 IDLE, MOVING, SUCCEEDED, ABORTED = MotionState
 DERIVATIVES = ('velocity', 'difference')
-#: voltages remembered for the prediction; 64 periods cover feedback_timeout at 1 kHz
-SENT_HISTORY = 64
+#: voltages remembered for the prediction beyond the periods from the oldest feedback it
+#: may start from (feedback_timeout) to the instant it predicts (the longer lead)
+SENT_MARGIN = 8
 #: a late period counts as at most this many nominal periods in eq. 29
 MAX_PERIODS_PER_TICK = 5.0
 NS = 1e-9
@@ -118,6 +119,13 @@ class ControlSettings:
         return round(self.feedback_timeout * 1e9)
 
 
+def sent_history(settings: ControlSettings) -> int:
+    """The voltages the prediction may need: one per period from a sample feedback_timeout
+    old to the instant the longer lead puts its command at."""
+    lead = max(settings.command_lead, settings.fitted_command_lead)
+    return math.ceil((settings.feedback_timeout + lead) * settings.rate_hz) + SENT_MARGIN
+
+
 @dataclass
 class Feedback:
     """The newest measured state and the instant it holds (ns)."""
@@ -171,7 +179,7 @@ class ControlLaw:
         self._still_since: Optional[int] = None  # stamp from which feedback shows rest
         self._idle_gap = False  # the newest sample came at the sim's idle rate (_watch_rest)
         self._rested = False  # the last tick found the cover at rest
-        self._sent: deque[tuple[int, float]] = deque(maxlen=SENT_HISTORY)
+        self._sent: deque[tuple[int, float]] = deque()
         self.configure(self.settings)
 
     def configure(self, settings: ControlSettings) -> None:
@@ -184,6 +192,7 @@ class ControlLaw:
                 (self.settings.model, self.settings.learning):
             self._fit = MotorFit(settings.model, settings.learning)
         self.settings = settings
+        self._sent = deque(self._sent, maxlen=sent_history(settings))
         self._keep_within(settings.travel)
 
     def _keep_within(self, travel: Travel) -> None:

@@ -327,6 +327,13 @@ def test_once_the_fit_confirms_the_motor_a_stall_past_command_lead_no_longer_rin
     assert residuals[True] < 0.5e-6 < 50e-6 < residuals[False], residuals
 
 
+def test_a_lead_at_the_top_of_its_range_predicts_over_every_command_in_flight():
+    """command_lead 0.1 s (its parameter's largest value): the prediction runs over 100
+    commands in flight, so the law keeps that many; with 64 kept the move aborted."""
+    loop = StampedLoop(lead=0.1, jitter=0)
+    assert loop.move() < 0.5e-6 and loop.law.state == SUCCEEDED
+
+
 def test_a_stall_longer_than_the_lead_counts_the_missed_periods():
     loop = StampedLoop(lead=0.003, jitter=0)
     loop.move(periods=400, stalls=[(150, 10)])
