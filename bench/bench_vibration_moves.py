@@ -6,9 +6,11 @@ paper gives none), the planner plans rigid or for that mode.
         [--io] [--controller motor_learning=false ...]
 
 --busy N runs N busy loops (one Python process each) beside the deployment for the moves.
---io runs a bystander that writes 200 MB files with fsync and starts short processes, as a
-logger or a recorder on the same computer does: the kernel paths it takes stall even the
-SCHED_FIFO loops here by 3-12 ms (bench_freeze.py beside it: 135 wake-ups over 3 ms in 20 s).
+--io shell runs a bystander that writes 200 MB files with fsync (dd) and starts 50 short
+processes (bash), as a logger or a recorder on the same computer does: the kernel paths it
+takes stall even the SCHED_FIFO loops here by 3-12 ms (bench_freeze.py beside it: 135
+wake-ups over 3 ms in 20 s). --io python does the same from a Python process, whose forks
+copy a larger process: harsher.
 
 Residual: max |q| over [t3, t3 + 0.5 s] after the trajectory's start, from
 cover/tip_deflection as a client process receives it (interface.md).
@@ -27,8 +29,15 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 from bench_loop import Processes  # noqa: E402
 
 DOMAIN = 95
-#: --io's bystander: 200 MB written and synced, 50 short processes, again
-IO_BYSTANDER = '''
+#: --io's bystanders, given the file they write: 200 MB written and synced, 50 short
+#: processes started, again
+IO_BYSTANDERS = {'shell': ['bash', '-c', '''
+while true; do
+    dd if=/dev/zero of="$0" bs=1M count=200 conv=fsync status=none
+    for i in $(seq 50); do /bin/true; done
+    rm -f "$0"
+done
+'''], 'python': [sys.executable, '-c', '''
 import os, subprocess, sys
 block, path = bytes(1 << 20), sys.argv[1]
 while True:
@@ -40,7 +49,7 @@ while True:
     for _ in range(50):
         subprocess.run(['true'])
     os.remove(path)
-'''
+''']}
 MODE = ('-p', 'mode_frequency:=30.0', '-p', 'mode_damping:=0.02', '-p', 'mode_lever:=0.3')
 
 
@@ -78,7 +87,8 @@ def main() -> None:
     parser.add_argument('--moves', type=int, default=6)
     parser.add_argument('--plans', choices=('both', 'aware', 'rigid'), default='both')
     parser.add_argument('--busy', type=int, default=0, help='busy loops beside the moves')
-    parser.add_argument('--io', action='store_true', help='a disk-writing bystander beside them')
+    parser.add_argument('--io', choices=sorted(IO_BYSTANDERS),
+                        help='a disk-writing bystander beside them')
     parser.add_argument('--controller', nargs='*', default=[], metavar='NAME=VALUE',
                         help='controller parameters, e.g. motor_learning=false')
     args = parser.parse_args()
@@ -88,8 +98,8 @@ def main() -> None:
             for _ in range(args.busy)]
     folder = tempfile.mkdtemp(prefix='bench_io_')  # on the disk /tmp is on, not in memory
     if args.io:
-        busy.append(subprocess.Popen([sys.executable, '-c', IO_BYSTANDER,
-                                      os.path.join(folder, 'bystander')]))
+        busy.append(subprocess.Popen(IO_BYSTANDERS[args.io] +
+                                     [os.path.join(folder, 'bystander')]))
     load = os.getloadavg()[0]
     try:
         print(f'{"plan":<7} {"move":<6} {"state":<10} {"max track err (deg)":>19} '
@@ -109,8 +119,8 @@ def main() -> None:
             process.kill()
             process.wait()
         shutil.rmtree(folder)
-    print(f'three processes, realtime, {args.busy} busy loops, {"an" if args.io else "no"} I/O '
-          f'bystander; load average {load:.2f} before, '
+    print(f'three processes, realtime, {args.busy} busy loops, I/O bystander '
+          f'{args.io or "none"}; load average {load:.2f} before, '
           f'{os.getloadavg()[0]:.2f} after; requirement: residual <= 5 um')
 
 
