@@ -27,7 +27,9 @@ MODE = Mode(30.0, 0.02, 0.3)
 
 def move(points, lead_ms, motor, jitter_us, delivery_us, stall_ms, seed):
     rng = random.Random(seed)
-    law = ControlLaw(ControlSettings(command_lead=lead_ms * 1e-3))
+    # one lead throughout: not the longer one once the fit has confirmed the motor
+    law = ControlLaw(ControlSettings(command_lead=lead_ms * 1e-3,
+                                     fitted_command_lead=lead_ms * 1e-3))
     schedule = CommandSchedule(law)
     drive = Drive(Plant(motor, MODE), T0)
     law.feedback(0.0, 0.0, T0)

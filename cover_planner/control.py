@@ -214,10 +214,13 @@ class ControlLaw:
 
     @property
     def command_lead(self) -> float:
-        """The lead a motion starting now takes (s): fitted_command_lead once the on-line fit
-        has confirmed the motor, else command_lead."""
-        settings = self.settings
-        confirmed = settings.learning.enabled and self._fit.confirmed
+        """The lead to predict over now (s): fitted_command_lead once the on-line fit has
+        confirmed the motor and, in a motion, the motion follows that motor (its model
+        changes only early in a move: one that started on another keeps it), else
+        command_lead."""
+        settings, fit = self.settings, self._fit
+        confirmed = settings.learning.enabled and fit.confirmed and \
+            (self.state != MOVING or self.motion.model == fit.model)
         return settings.fitted_command_lead if confirmed else settings.command_lead
 
     # inputs -----------------------------------------------------------------------------
@@ -579,7 +582,7 @@ class CommandSchedule:
     voltage for g + lead, sent stamped with that instant while it is still ahead
     (interface.md, cover/voltage_command); after a stall, every missed period whose instant
     is still ahead. At rest, one command per idle period. The lead (lead_ns) is the law's
-    command_lead as a motion starts, kept until the next one."""
+    command_lead as a motion starts; in a motion it only grows, when the law's does."""
 
     def __init__(self, law: ControlLaw) -> None:
         self.law = law
@@ -595,8 +598,8 @@ class CommandSchedule:
             self.lead_ns = self._law_lead_ns()
 
     def _law_lead_ns(self) -> int:
-        # taken at a motion's start and kept through it: a lead that grew mid-motion would
-        # leave the instants it skips to the drive's hold
+        # taken as a motion starts; in it the lead only grows (_grown), with every instant
+        # it skips filled: a shorter one would not reach the commands already sent
         return round(self.law.command_lead * 1e9)
 
     @property
@@ -632,9 +635,23 @@ class CommandSchedule:
             commands.append((now, law.tick(now, now, True)))
         if not resting:
             self.stats.missed += len(instants) - len(commands)
+            if commands[-1][0] == instants[-1] + lead:
+                commands += self._grown(instants[-1], now)
         if idle:
             self.grid.rest_until(now + idle)
         return commands
+
+    def _grown(self, instant: int, now: int) -> list[tuple[int, float]]:
+        """Where the law's lead has grown mid-motion (its fit confirmed the motor early in
+        the move), the commands from the newest one sent to instant + the new lead, one per
+        period, so that the drive holds none longer than a period."""
+        grown, lead, period = self._law_lead_ns(), self.lead_ns, self.grid.period_ns
+        if grown <= lead:
+            return []
+        stamps = list(range(instant + lead + period, instant + grown, period)) + \
+            [instant + grown]
+        self.lead_ns = grown
+        return [(at, self.law.tick(at, now, False)) for at in stamps]
 
     def _measure(self, now: int, instants: list[int], at_idle_rate: bool) -> None:
         stats, sample = self.stats, self.law.feedback_sample

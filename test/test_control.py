@@ -308,10 +308,11 @@ def test_the_grid_never_rephases_and_a_stall_shorter_than_the_lead_loses_nothing
 
 
 def test_once_the_fit_confirms_the_motor_a_stall_past_command_lead_no_longer_rings():
-    """The first move, with the motor 10 % off the model, takes command_lead (3 ms): a
-    longer lead would predict over the wrong model. The fit confirms the motor during it,
-    and the next move takes fitted_command_lead (8 ms), through which a 6 ms stall leaves
-    the 0.33 um of an undisturbed move; at 3 ms (no fit) the same stall rings it at 100 um."""
+    """The first move, with the motor 10 % off the model, starts at command_lead (3 ms): a
+    longer lead would predict over the wrong model. The fit confirms the motor early in it
+    and the lead grows to fitted_command_lead (8 ms), every skipped instant filled, which
+    the next move takes from its start: there a 6 ms stall leaves the 0.33 um of an
+    undisturbed move; at 3 ms (no fit) the same stall rings it at 100 um."""
     from cover_planner.learning import LearningSettings
     from cover_planner.vibration import Mode
     close = plan(PlanRequest(MOVE, 0.0, 0.2, mode=Mode(30.0, 0.02, 0.3))).vibration.points
@@ -319,8 +320,15 @@ def test_once_the_fit_confirms_the_motor_a_stall_past_command_lead_no_longer_rin
     residuals = {}
     for learning in (True, False):
         loop = StampedLoop(motor=motor, jitter=0, learning=LearningSettings(enabled=learning))
-        loop.move()
-        assert loop.schedule.lead_ns == 3 * MS
+        first = loop.move()
+        assert loop.schedule.lead_ns == (8 if learning else 3) * MS
+        # with the fit, as at 3 ms throughout (4.92 um); without it the model stays wrong
+        assert (first < 10e-6) == learning, first
+        stamps = [at for _, commands in loop.sent for at, _ in commands]
+        assert sorted(stamps) == stamps and len(set(stamps)) == len(stamps)
+        # no stamp more than a period after the one before, in the move
+        gaps = [b - a for a, b in zip(stamps, stamps[1:]) if T0 + 100 * MS < a < T0 + 400 * MS]
+        assert max(gaps) == MS
         residuals[learning] = loop.move(points=close, stalls=[(180, 6)])
         assert loop.law.state == SUCCEEDED
         assert loop.schedule.lead_ns == (8 if learning else 3) * MS
@@ -335,7 +343,7 @@ def test_a_lead_at_the_top_of_its_range_predicts_over_every_command_in_flight():
 
 
 def test_a_stall_longer_than_the_lead_counts_the_missed_periods():
-    loop = StampedLoop(lead=0.003, jitter=0)
+    loop = StampedLoop(lead=0.003, jitter=0, fitted_command_lead=0.003)
     loop.move(periods=400, stalls=[(150, 10)])
     assert loop.schedule.stats.missed == 10 - 3 + 1
 
