@@ -77,10 +77,10 @@ class ControlSettings:
     # 50 ms leaves the sim's 0.1 s command_timeout half of it as margin for a stall
     idle_rate_hz: float = 20.0
     learning: LearningSettings = LearningSettings()
-    # the lead from the first motion after the on-line fit confirmed the motor: the
+    # the lead once the on-line fit has confirmed the motor the motion follows: the
     # prediction over the commands in flight is then right, and a stall up to the lead
     # (less the wake jitter) no longer reaches the plant; with the motor 10 % off, a lead
-    # of 8 ms rather than 3 rang the first move at 28 um instead of 5 (bench_lead.py)
+    # of 8 ms from the start rang the move at 28 um instead of 5 (bench_lead.py)
     fitted_command_lead: float = 0.008
 
     def __post_init__(self) -> None:

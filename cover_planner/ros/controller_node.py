@@ -88,9 +88,8 @@ PARAMS = [
     Param('command_lead', DEFAULTS.command_lead, 'realtime: each period\'s voltage is stamped '
           'to apply this long after its grid instant, until motor_learning has confirmed the '
           'motor (s)', 0.0, 0.1),
-    Param('fitted_command_lead', DEFAULTS.fitted_command_lead, 'realtime: the lead of the '
-          'motions that start after motor_learning\'s fit has confirmed the motor (s)',
-          0.0, 0.1),
+    Param('fitted_command_lead', DEFAULTS.fitted_command_lead, 'realtime: the lead once '
+          'motor_learning\'s fit has confirmed the motor the motion follows (s)', 0.0, 0.1),
     IDLE_RATE_HZ.described('realtime: wakes and commands per second while the cover rests '
                            '(0 = full rate always)'),
 ]
