@@ -90,6 +90,8 @@ def _slots(found: dict) -> list:
     the largest inner extremum where e > 0 and where e < 0. A missing one stands in as the
     end of its sign (where an inner extremum leaves the phase it merges with that end), else
     as the largest branch."""
+    if not found:  # every branch 0 or not finite: a scale beyond what floats compute
+        raise ArithmeticError('no finite peak of a limit on a phase')
     largest = max(found.values())
     ends = (found.get(0), found.get(1))
     inner = {1.0: None, -1.0: None}  # the largest inner extremum of each sign

@@ -85,6 +85,11 @@ def peak_abs(coeffs: np.ndarray, widths: np.ndarray) -> np.ndarray:
     return per_piece.reshape(normalised.shape[:-2] + (-1,)).max(axis=-1)
 
 
+class NonFiniteProfile(ValueError, ArithmeticError):
+    """Profile parameters that are not finite: a bad value to a caller that gave them, an
+    overflow to plan() that computed them (PlanStatus.OVERFLOW)."""
+
+
 class Samples(NamedTuple):
     """Position (rad), velocity (rad/s), acceleration (rad/s^2) and jerk (rad/s^3)."""
 
@@ -121,7 +126,7 @@ class Profile:
                   self.cruise_velocity, self.t3)
         # a sum of finite values can overflow, but one of them inf or nan makes it so
         if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
-            raise ValueError(f'profile parameters must be finite, got {values!r}')
+            raise NonFiniteProfile(f'profile parameters must be finite, got {values!r}')
         if not 0.0 < self.t1 <= self.t2 < self.t3:
             raise ValueError(
                 f'need 0 < t1 <= t2 < t3, got t1={self.t1!r}, t2={self.t2!r}, t3={self.t3!r}')

@@ -287,7 +287,8 @@ def test_limits_too_small_to_compute_are_refused_by_name_not_raised(name):
     assert f'{name} 1e-300' in result.message
 
 
-@pytest.mark.parametrize('angle, duration', [(math.radians(1e306), 0.2), (1e298, 1e-9)])
+@pytest.mark.parametrize('angle, duration', [(math.radians(1e306), 0.2), (1e298, 1e-9),
+                                             (1e300, 1e-9)])
 def test_a_move_whose_points_overflow_is_refused_not_planned(angle, duration):
     """Its peaks are finite, or nearly, but its points are not: overflow, not an ok plan
     whose points() raises, and said by the code alone, not by numpy's warnings too."""
@@ -296,6 +297,14 @@ def test_a_move_whose_points_overflow_is_refused_not_planned(angle, duration):
         result = plan(PlanRequest(0.0, angle, duration))
     assert result.status is PlanStatus.OVERFLOW
     assert f'{angle:g} rad in {duration:g} s' in result.message
+
+
+def test_a_min_time_move_beyond_what_floats_compute_is_refused_as_overflow():
+    """1e300 rad under 1e300 rad/s^2: the search's peaks are not finite there (it raised
+    "max() arg is an empty sequence"), so the request is refused with overflow's code."""
+    result = plan(PlanRequest(0.0, 1e300, min_time=True, limits=Limits(acceleration=1e300)))
+    assert result.status is PlanStatus.OVERFLOW
+    assert 'as fast as possible' in result.message
 
 
 @pytest.mark.parametrize('duration', [2.0 ** 31, 1e300])
