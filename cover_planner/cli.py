@@ -18,7 +18,7 @@ import numpy as np
 from cover_planner.codes import coded
 from cover_planner.limits import UNITS, Limits
 from cover_planner.plan import PAPER_B, PAPER_DURATION, Method, PlanRequest, PlanResult, plan
-from cover_planner.profile import paper_profile
+from cover_planner.profile import paper_duration_floor, paper_profile
 from cover_planner.vibration import DEFAULT_DAMPING, DEFAULT_FREQUENCY_TOLERANCE, DEFAULT_LEVER, \
     DEFAULT_MAX_RESIDUAL, Mode, deflection, peak_deflection
 
@@ -271,7 +271,9 @@ def write_plot(path: str, result: PlanResult) -> None:
     label = f'{request.method.value} (t3 = {duration:.4f} s)'
     profiles = {label: result.points()}
     for b in (0.21, 0.302):
-        profiles[f'paper, b = {b}'] = paper_profile(request.start, request.target, duration, b)
+        if duration >= paper_duration_floor(b):  # a few ns: t1 = b t3 rounds to none
+            profiles[f'paper, b = {b}'] = paper_profile(request.start, request.target,
+                                                        duration, b)
     plot_profiles(path, profiles, request.mode)
 
 

@@ -43,7 +43,8 @@ from cover_planner.family import RATIO_KINK, RATIO_RANGE, PhaseTimes, Shape, pha
 from cover_planner.limits import Limits
 from cover_planner.phase import quartic_peak
 from cover_planner.phase_limits import PeakTerms, branch_gradients
-from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, on_time_grid
+from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, mirrored_phase_end, \
+    on_time_grid
 from cover_planner.motor import MotorParameters
 from cover_planner import physical, relaxation, slsqp
 
@@ -51,6 +52,11 @@ from cover_planner import physical, relaxation, slsqp
 OPTIMAL_VELOCITY_RATIO = 11.0 / 6.0
 #: peak |acceleration| of the optimum is this times |theta3 - theta0| / t3^2
 OPTIMAL_PEAK_FACTOR = 5.76
+
+
+#: the shortest duration a member of the family with a cruise fits on the nanosecond
+#: grid in: t1 >= 1 ns and t3 - t2 >= 1 ns (the optimum, with no cruise, fits in any)
+SHORTEST_MEMBER = 2.0 * TIME_RESOLUTION
 
 
 def symmetric_profile(theta0: float, theta3: float, t3: float, eta: float, rho: float,
@@ -61,11 +67,7 @@ def symmetric_profile(theta0: float, theta3: float, t3: float, eta: float, rho: 
     With a cruise phase, t1 is put on the nanosecond grid (profile.on_time_grid).
     """
     move = theta3 - theta0
-    if eta >= 0.5:
-        # no cruise: the jerk is continuous at t1 = t2, so t1 needs no grid
-        t1 = 0.5 * t3
-    else:
-        t1 = min(on_time_grid(eta * t3), math.floor(0.5 * t3 / TIME_RESOLUTION) * TIME_RESOLUTION)
+    t1 = mirrored_phase_end(eta * t3, t3)
     velocity = rho * move / t3
     theta1 = theta0 + 0.5 * (move - velocity * (t3 - 2.0 * t1))
     return kind(theta0, theta3, t1, theta1, t3 - t1, velocity, t3)
@@ -128,11 +130,7 @@ def velocity_capped(theta0: float, theta3: float, t3: float, cap: float,
     if not abs(move) < cap * t3 < OPTIMAL_VELOCITY_RATIO * abs(move):
         return None
     width = (t3 - abs(move) / cap) / (2.0 * (1.0 - ACCELERATION_LIMITED_RATIO))
-    if width >= 0.5 * t3:
-        t1 = 0.5 * t3
-    else:
-        t1 = min(on_time_grid(width),
-                 math.floor(0.5 * t3 / TIME_RESOLUTION) * TIME_RESOLUTION)
+    t1 = mirrored_phase_end(width, t3)
     if t1 <= 0.0:
         return None
     for margin in VELOCITY_MARGINS:
@@ -189,6 +187,8 @@ def limited_optimum(theta0: float, theta3: float, t3: float, limits: Limits,
     best = optimal_profile(theta0, theta3, t3)
     if fits(best, others, motor):
         return (best if fits(best, limits, motor) else None), None
+    if t3 < SHORTEST_MEMBER:
+        return None, None  # no other member fits on the nanosecond grid
     capped = None if extra_starts or others.items() != [('velocity', others.velocity)] else \
         velocity_capped(theta0, theta3, t3, others.velocity, motor)
     if capped is not None:
@@ -481,22 +481,26 @@ def feasible_edge(excess: Callable[[float], float], inside: float, outside: floa
 
 
 def shortest_duration(make: Callable[[float], Profile], estimate: float, limits: Limits,
-                      motor: MotorParameters) -> float:
+                      motor: MotorParameters, least: float = SHORTEST_MEMBER) -> float:
     """Least t3 at which make(t3) meets every limit exactly, searched near estimate,
-    rounded up to whole nanoseconds.
+    rounded up to whole nanoseconds, and no shorter than least (s), the shortest t3 that
+    make's phases fit on the nanosecond grid in.
 
     Assumes the worst peak/limit ratio falls with t3, which holds for
     rest-to-rest shapes scaled in time.
     """
     excess = lambda t3: limits.worst(make(t3).peaks(motor))[1] - 1.0  # noqa: E731
-    on_grid = math.ceil(estimate / TIME_RESOLUTION) * TIME_RESOLUTION
-    if excess(on_grid) <= 0.0 and excess(on_grid - TIME_RESOLUTION) > 0.0:
+    least = math.ceil(least / TIME_RESOLUTION) * TIME_RESOLUTION
+    on_grid = max(math.ceil(estimate / TIME_RESOLUTION) * TIME_RESOLUTION, least)
+    if excess(on_grid) <= 0.0 and (on_grid == least or excess(on_grid - TIME_RESOLUTION) > 0.0):
         return on_grid
-    low, high = estimate, estimate
+    low, high = max(estimate, least), max(estimate, least)
     for _ in range(400):
         if excess(low) > 0.0:
             break
-        low *= 0.9
+        if low == least:
+            return least  # within every limit at the shortest duration the grid holds
+        low = max(0.9 * low, least)
     for _ in range(400):
         if excess(high) <= 0.0:
             break
@@ -518,8 +522,13 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
     meets the others (decided_by_one, no search), else physical_minimum_time's search."""
     if not limits:
         raise ValueError('minimum time needs at least one limit')
-    return decided_by_one(theta0, theta3, limits, motor) or \
+    fastest = decided_by_one(theta0, theta3, limits, motor) or \
         physical_minimum_time(theta0, theta3, limits, motor)
+    if fastest.t3 <= SHORTEST_MEMBER:
+        # faster than the grid holds a cruise: the optimum, which needs none, may take 1 ns
+        quickest = optimal_profile(theta0, theta3, TIME_RESOLUTION)
+        return quickest if fits(quickest, limits, motor) else fastest
+    return fastest
 
 
 def physical_minimum_time(theta0: float, theta3: float, limits: Limits,
@@ -541,8 +550,8 @@ def decided_by_one(theta0: float, theta3: float, limits: Limits,
     alone, or under the torque and the velocity limit, where it meets every other limit:
     then it is the answer (relaxation.py). None where none of them is set, or none
     decides: another limit binds, or the torque's Newton does not settle on its checks."""
-    for relaxed, make, estimate in _relaxations(theta0, theta3, limits, motor):
-        alone = shortest_duration(make, estimate, relaxed, motor)
+    for relaxed, make, estimate, least in _relaxations(theta0, theta3, limits, motor):
+        alone = shortest_duration(make, estimate, relaxed, motor, least)
         # the shape reaches the duration found (no other branch of its peaks binds first)
         if alone <= estimate * (1.0 + 1e-9) + 3.0 * TIME_RESOLUTION and \
                 fits(make(alone), limits, motor):
@@ -552,12 +561,14 @@ def decided_by_one(theta0: float, theta3: float, limits: Limits,
 
 def _relaxations(theta0: float, theta3: float, limits: Limits, motor: MotorParameters):
     """decided_by_one's candidates, cheapest first: (the limits relaxed to, make(t3) of
-    the shape, the duration it has under them)."""
+    the shape, the duration it has under them, the shortest duration make's phases fit on
+    the nanosecond grid in)."""
     distance = abs(theta3 - theta0)
     if limits.acceleration is not None:
         yield (Limits(acceleration=limits.acceleration),
                _remembered(lambda t3: optimal_profile(theta0, theta3, t3)),
-               math.sqrt(OPTIMAL_PEAK_FACTOR * distance / limits.acceleration))
+               math.sqrt(OPTIMAL_PEAK_FACTOR * distance / limits.acceleration),
+               TIME_RESOLUTION)
     torque = limits.torque
     if torque is None:
         return
@@ -574,6 +585,8 @@ def _relaxations(theta0: float, theta3: float, limits: Limits, motor: MotorParam
                            Shape(width / duration, width / duration, ratio, ratio), duration,
                            cap))
     for relaxed, shape, t3, cap in starts:
+        if t3 < SHORTEST_MEMBER:
+            continue  # faster than the grid holds a cruise: the search rounds it up
         others = Limits(**{name: value for name, value in limits.items()
                            if getattr(relaxed, name) is None})
         # the optimum's peaks come in closed form: a fifth of the general ones' time
@@ -584,7 +597,8 @@ def _relaxations(theta0: float, theta3: float, limits: Limits, motor: MotorParam
         found = relaxation.torque_limited_shape(distance, torque, motor, shape, t3, cap)
         if found is not None:
             yield (relaxed, _remembered(lambda t3, shape=found[0]:
-                                        shape.profile(theta0, theta3, t3)), found[1])
+                                        shape.profile(theta0, theta3, t3)), found[1],
+                   SHORTEST_MEMBER)
 
 
 def _unit_peak(ratio: float) -> float:

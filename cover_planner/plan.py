@@ -17,8 +17,9 @@ import numpy as np
 from cover_planner.limits import UNITS, Limits
 from cover_planner.optimal import fits, limited_optimum, minimum_time, optimal_profile, \
     shortest_duration, slowed_down
-from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, on_time_grid, paper_profile
-from cover_planner.search import subsection_search
+from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, on_time_grid, \
+    paper_duration_floor, paper_profile
+from cover_planner.search import PAPER_START_B, subsection_search
 from cover_planner.motor import MotorParameters
 from cover_planner.trajectory import PointTrajectory, profile_points
 from cover_planner.vibration import DEFAULT_FREQUENCY_TOLERANCE, DEFAULT_MAX_RESIDUAL, Mode
@@ -60,6 +61,20 @@ MAX_DURATION = 2.0 ** 31 - 1.0
 #: so) and positions lie within these magnitudes has its points computed in floats; others
 #: are checked by building them
 MODERATE = (1e-250, 1e250)
+
+
+#: the methods that plan from the paper's profile at some b (the search from PAPER_START_B)
+PAPER_STARTS = frozenset({Method.PAPER_B, Method.SEARCH})
+
+
+def _check_paper_phase(method: Method, duration: float, b: float) -> None:
+    """ValueError where t1 = b t3 of the paper's profile rounds to no nanosecond."""
+    shortest = paper_duration_floor(b)
+    if duration < shortest:
+        raise ValueError(f'duration {duration!r} s is too short for method {method.value} at '
+                         f'b = {b!r}: t1 = b t3 = {b * duration:.3g} s rounds to 0 on the '
+                         f'{TIME_RESOLUTION:g} s grid of a trajectory message; the shortest '
+                         f'is {shortest:.12g} s')
 
 
 def _finite(name: str, value: float) -> None:
@@ -107,6 +122,9 @@ class PlanRequest:
             raise ValueError(f'b must be in (0, 0.5], got {self.b!r}')
         if self.method is Method.PAPER_B:
             object.__setattr__(self, 'b', float(self.b))
+        if not self.min_time and self.method in PAPER_STARTS:
+            _check_paper_phase(self.method, self.duration,
+                               self.b if self.method is Method.PAPER_B else PAPER_START_B)
         if self.min_time and self.method is Method.SEARCH:
             raise ValueError('min-time mode works with methods optimal and paper_b, not search')
 
@@ -261,7 +279,8 @@ def _min_time(request: PlanRequest, limits: Limits) -> Profile:
     if request.method is Method.PAPER_B:
         make = lambda t3: paper_profile(request.start, request.target, t3, request.b)  # noqa
         estimate = max(request.duration if math.isfinite(request.duration) else 0.0, 1e-3)
-        return make(shortest_duration(make, estimate, limits, request.motor))
+        return make(shortest_duration(make, estimate, limits, request.motor,
+                                      paper_duration_floor(request.b)))
     return minimum_time(request.start, request.target, limits, request.motor)
 
 
@@ -285,10 +304,12 @@ def _infeasible(request: PlanRequest, limits: Limits, peaks: Optional[Peaks],
                               time.perf_counter() - started)
     elapsed = time.perf_counter() - started
     name = limits.worst(peaks if peaks is not None else fastest.peaks(request.motor))[0]
-    shortest = f'{fastest.t3:.6f}' if fastest.t3 < 1e6 else f'{fastest.t3:.6g}'
+    shortest = f'{fastest.t3:.6f}' if 1e-3 <= fastest.t3 < 1e6 else f'{fastest.t3:.6g}'
+    # the paper's search does not aim at limits: the shortest duration is the optimum's
+    method = ' (method optimal)' if request.method is Method.SEARCH else ''
     message = (f'the {name} limit ({getattr(limits, name):g} {UNITS[name]}) cannot '
-               f'be met in {request.duration:g} s; the shortest feasible duration is '
-               f'{shortest} s')
+               f'be met in {request.duration:g} s; the shortest feasible duration{method} '
+               f'is {shortest} s')
     return PlanResult(PlanStatus.LIMIT_INFEASIBLE, request, binding_limit=name,
                       compute_time=elapsed,
                       refusal=message, shortest_duration=fastest.t3)

@@ -36,6 +36,15 @@ def on_time_grid(t: float) -> float:
     return round(t / TIME_RESOLUTION) * TIME_RESOLUTION
 
 
+def mirrored_phase_end(width: float, t3: float) -> float:
+    """t1 of two mirror-image phases of this width in t3: t3 / 2 where they meet (the jerk
+    is continuous there, so no grid), else on the nanosecond grid and at most t3 / 2, so
+    that t1 <= t2. 0 where the width rounds to no nanosecond: no such profile."""
+    if width >= 0.5 * t3:
+        return 0.5 * t3
+    return min(on_time_grid(width), math.floor(0.5 * t3 / TIME_RESOLUTION) * TIME_RESOLUTION)
+
+
 def quintic_hermite(p0, v0, a0, p1, v1, a1, h):
     """Coefficients (ascending, local time 0..h) of the quintic through two states.
 
@@ -209,11 +218,23 @@ class Profile:
         return Peaks(*map(max, accel, phase_peaks(*decel_phase, -1.0, *constants, **shared)))
 
 
+def paper_duration_floor(b: float) -> float:
+    """The shortest t3 (s, on the nanosecond grid) that paper_profile has a profile in at
+    this b: one whose t1 = b t3 rounds to a nanosecond at least."""
+    count = max(1, math.floor(0.5 / b))  # b t3 below half a nanosecond rounds to none
+    while mirrored_phase_end(b * count * TIME_RESOLUTION, count * TIME_RESOLUTION) <= 0.0:
+        count += 1
+    return count * TIME_RESOLUTION
+
+
 def paper_profile(theta0: float, theta3: float, t3: float, b: float) -> Profile:
     """Section V's symmetric family: t1 = b t3, t2 = t3 - t1, theta1 = v t1 / 2
-    (t1 on the nanosecond grid)."""
+    (t1 as mirrored_phase_end puts it); ValueError where b t3 rounds to no nanosecond."""
     if not (math.isfinite(b) and 0.0 < b <= 0.5):
         raise ValueError(f'b must be in (0, 0.5], got {b!r}')
-    t1 = on_time_grid(b * t3)
+    t1 = mirrored_phase_end(b * t3, t3)
+    if t1 <= 0.0:
+        raise ValueError(f'no paper profile with b = {b!r} in {t3!r} s: t1 = b t3 rounds to '
+                         f'0 on the {TIME_RESOLUTION:g} s grid')
     velocity = (theta3 - theta0) / (t3 - t1)
     return Profile(theta0, theta3, t1, theta0 + 0.5 * velocity * t1, t3 - t1, velocity, t3)

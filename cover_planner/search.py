@@ -19,7 +19,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from cover_planner.profile import Profile, on_time_grid, paper_profile
+from cover_planner.profile import Profile, on_time_grid, paper_duration_floor, paper_profile
 
 PAPER_STEPS = (0.1, 0.01, 0.001)
 PAPER_START_B = 0.21
@@ -103,9 +103,9 @@ def subsection_search(theta0: float, theta3: float, t3: float, b: float = PAPER_
     move = theta3 - theta0
 
     def make(x: np.ndarray) -> Optional[Profile]:
-        if not 0.0 < x[0] < x[2] < 1.0:
-            return None
         t1, t2 = on_time_grid(x[0] * t3), on_time_grid(x[2] * t3)
+        if not (0.0 < x[0] < x[2] < 1.0 and 0.0 < t1 < t2 < t3):
+            return None  # outside the family, or its phases round to none on the grid
         theta1, theta2 = theta0 + x[1] * move, theta0 + x[3] * move
         return Profile(theta0, theta3, t1, theta1, t2, (theta2 - theta1) / (t2 - t1), t3)
 
@@ -119,6 +119,8 @@ def b_search(theta0: float, theta3: float, t3: float, b: float = PAPER_START_B,
     _check_start(b)
 
     def make(x: np.ndarray) -> Optional[Profile]:
-        return paper_profile(theta0, theta3, t3, x[0]) if 0.0 < x[0] <= 0.5 else None
+        if not (0.0 < x[0] <= 0.5 and t3 >= paper_duration_floor(x[0])):
+            return None
+        return paper_profile(theta0, theta3, t3, x[0])
 
     return _subsection(make, np.array([b]), steps, max_rounds=1)

@@ -162,6 +162,33 @@ def test_a_combined_change_is_refused_whole(loop):
     assert planner.get_parameter('duration').value == 0.2
 
 
+def test_a_b_too_small_for_the_duration_is_refused_when_set_not_when_planned(loop):
+    """t1 = b t3 of 2e-11 s rounds to no nanosecond: the planner planned its rest moves
+    ahead with it and died ("need 0 < t1 <= t2 < t3"); now the change is refused whole."""
+    planner = loop.planner
+    result = planner.set_parameters_atomically([Parameter('method', value='paper_b'),
+                                                Parameter('b', value=1e-10)])
+    assert not result.successful
+    assert 'too short for method paper_b at b = 1e-10' in result.reason
+    assert 'the shortest is 5.000000001 s' in result.reason
+    assert planner.get_parameter('method').value == 'optimal'
+    loop.run_for(0.2)
+
+
+def test_limits_looser_than_the_nanosecond_grid_plan_ahead_and_serve(loop):
+    """A min-time move under 1e30 V and N m takes a nanosecond: the planner plans it ahead
+    (where it died) and keeps running, and takes its old settings back after."""
+    planner = loop.planner
+    loose = [Parameter('min_time', value=True), Parameter('max_voltage', value=1e30),
+             Parameter('max_torque', value=1e30)]
+    assert planner.set_parameters_atomically(loose).successful
+    loop.run_for(0.3)
+    assert planner.set_parameters_atomically(
+        [Parameter(p.name, value=v) for p, v in zip(loose, (False, 0.0, 0.0))]).successful
+    loop.run_for(0.3)
+    assert planner.get_parameter('min_time').value is False
+
+
 def test_good_parameter_changes_take_effect(loop):
     planner = loop.planner
     assert planner.set_parameters([Parameter('duration', value=0.25)])[0].successful

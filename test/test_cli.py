@@ -73,9 +73,12 @@ def test_negative_numbers_in_any_float_notation_are_values(capsys):
         pytest.approx(math.radians(-120.0), rel=1e-15)
 
 
-def test_plot_writes_a_png(tmp_path, capsys):
+@pytest.mark.parametrize('duration', ['0.2', '1e-9'])
+def test_plot_writes_a_png(tmp_path, capsys, duration):
+    """In 1 ns the paper's profiles drawn beside the plan do not exist (their t1 rounds to
+    none): the plot leaves them out, where it raised."""
     path = tmp_path / 'fig.png'
-    assert main(['--angle-deg', '120', '--plot', str(path)]) == 0
+    assert main(['--angle-deg', '120', '--duration', duration, '--plot', str(path)]) == 0
     assert path.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
 
 
@@ -102,6 +105,10 @@ def test_plot_writes_a_png(tmp_path, capsys):
     (['--angle-deg', '120', '--duration', '1e300'], '1e+300'),
     (['--angle-deg', '5e-324'], '5e-324'),
     (['--angle-deg', '120', '--start-deg', '1e17'], '--start-deg 1e+17'),
+    # the paper's t1 = b t3 rounds to no nanosecond (it was "need 0 < t1 <= t2 < t3")
+    (['--angle-deg', '120', '--method', 'search', '--duration', '1e-9'],
+     'duration 1e-09 s is too short for method search at b = 0.21'),
+    (['--angle-deg', '120', '--method', 'paper-b', '--b', '1e-10'], 'the shortest is 5.0'),
     # outputs: checked before planning where they can be, and named
     (['--angle-deg', '120', '--duration', '1e6', '--csv', '/tmp/never.csv'], '5e+09 rows'),
     (['--angle-deg', '120', '--csv', '/dev/full'], "'/dev/full'"),

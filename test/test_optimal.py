@@ -10,11 +10,12 @@ from scipy import optimize
 from cover_planner.family import shortest_time
 from cover_planner.limits import Limits
 from cover_planner.optimal import (ACCELERATION_LIMITED_RATIO, OPTIMAL_PEAK_FACTOR,
-                                   OPTIMAL_SHAPE, OPTIMAL_VELOCITY_RATIO, WIDER_STARTS,
-                                   best_within_limits, limited_optimum, minimum_time,
-                                   optimal_profile)
+                                   OPTIMAL_SHAPE, OPTIMAL_VELOCITY_RATIO, SHORTEST_MEMBER,
+                                   WIDER_STARTS, best_within_limits, fits, limited_optimum,
+                                   minimum_time, optimal_profile, physical_minimum_time)
 from cover_planner.plan import Method, PlanRequest, PlanStatus, plan
-from cover_planner.profile import Profile, on_time_grid, paper_profile
+from cover_planner.profile import TIME_RESOLUTION, Profile, on_time_grid, paper_duration_floor, \
+    paper_profile
 from cover_planner.search import subsection_search
 from cover_planner.motor import MotorParameters
 
@@ -334,3 +335,79 @@ def test_a_duration_just_above_the_shortest_feasible_one_is_planned():
     result = plan(PlanRequest(0.0, 3.0, refused.shortest_duration * (1 + 1e-6), limits=limits))
     assert result.ok, result.message
     assert limits.worst(result.peaks)[1] <= 1.0
+
+
+NANOSECONDS = [n * 1e-9 for n in (1, 2, 3, 4, 5, 7)]
+GRID_EDGE_METHODS = [dict(), dict(method=Method.SEARCH)] + \
+    [dict(method=Method.PAPER_B, b=b) for b in (0.5, 0.302, 0.21, 1e-3)]
+GRID_EDGE_LIMITS = [Limits(), Limits(velocity=1e9), Limits(voltage=1e9), Limits(torque=1e6)]
+
+
+def on_the_grid(profile):
+    """t3 and t1, t2 whole nanoseconds to rounding (t2 = t3 - t1 of a paper profile is 2 ns
+    + 5e-25), or t1 = t2 = t3 / 2 (no cruise: no grid)."""
+    meeting = profile.t1 == profile.t2 == 0.5 * profile.t3
+    times = (profile.t3,) if meeting else (profile.t1, profile.t2, profile.t3)
+    return all(abs(t - on_time_grid(t)) <= 4.0 * np.finfo(float).eps * t for t in times)
+
+
+@pytest.mark.parametrize('method', GRID_EDGE_METHODS)
+@pytest.mark.parametrize('limits', GRID_EDGE_LIMITS)
+def test_durations_of_a_few_nanoseconds_plan_or_are_refused_by_code_never_raise(method,
+                                                                                limits):
+    """Phases that round to no nanosecond raised "need 0 < t1 <= t2 < t3" from plan()
+    (and killed the planner node that planned ahead with them): a request too short for
+    the paper's b is refused when it is made, naming the shortest; the others plan, or are
+    refused as infeasible with a shortest duration that plans."""
+    for duration in NANOSECONDS:
+        b = method.get('b', 0.21)
+        if method and duration < paper_duration_floor(b):
+            with pytest.raises(ValueError, match=f'duration {duration!r} s is too short'):
+                PlanRequest(0.0, MOVE, duration, limits=limits, **method)
+            continue
+        result = plan(PlanRequest(0.0, MOVE, duration, limits=limits, **method))
+        if result.ok:
+            assert on_the_grid(result.profile) and result.profile.t3 == duration
+            assert fits(result.profile, limits, MOTOR)
+        elif method.get('method') is Method.SEARCH:  # it does not aim at limits
+            assert result.status is PlanStatus.LIMIT_INFEASIBLE, result.message
+            assert 'shortest feasible duration (method optimal)' in result.message
+            assert plan(PlanRequest(0.0, MOVE, result.shortest_duration, limits=limits)).ok
+        else:
+            assert result.status is PlanStatus.LIMIT_INFEASIBLE, result.message
+            assert result.shortest_duration > duration
+            assert plan(PlanRequest(0.0, MOVE, result.shortest_duration, limits=limits,
+                                    **method)).ok
+
+
+@pytest.mark.parametrize('method', [dict(), dict(method=Method.PAPER_B, b=0.5),
+                                    dict(method=Method.PAPER_B, b=0.302)])
+@pytest.mark.parametrize('limits', [dict(), dict(velocity=1e30), dict(jerk=1e60)])
+def test_min_time_faster_than_the_nanosecond_grid_takes_the_fewest_it_holds(method, limits):
+    """Limits so loose that the shortest move takes under a nanosecond (it raised): the
+    optimum, which has no cruise, in 1 ns, and the paper's profile in the fewest whole
+    nanoseconds its t1 = b t3 rounds to one in (2 ns at b = 0.302), within every limit."""
+    limits = Limits(voltage=1e30, torque=1e30, **limits)
+    result = plan(PlanRequest(0.0, MOVE, min_time=True, limits=limits, **method))
+    assert result.ok, result.message
+    assert on_the_grid(result.profile) and fits(result.profile, limits, MOTOR)
+    fewest = paper_duration_floor(method['b']) if method else TIME_RESOLUTION
+    assert result.profile.t3 == fewest
+
+
+@pytest.mark.parametrize('limits', [Limits(voltage=1e30, torque=1e30),
+                                    Limits(jerk=1e60, voltage=1e30, torque=1e30)])
+def test_the_search_rounds_a_shortest_time_under_the_grid_up_to_its_shortest_member(limits):
+    """physical_minimum_time alone (no optimum in 1 ns): 2 ns, t1 and t3 - t2 of 1 ns."""
+    profile = physical_minimum_time(0.0, MOVE, limits, MOTOR)
+    assert profile.t3 == SHORTEST_MEMBER and on_the_grid(profile)
+    assert fits(profile, limits, MOTOR)
+
+
+def test_min_time_of_a_b_too_small_for_a_short_move_is_as_long_as_its_t1_needs():
+    """b = 1e-10: t1 = b t3 reaches a nanosecond only after 5 s, so the shortest move of
+    that shape is longer than Table I's limits alone would need, and plans."""
+    assert paper_duration_floor(1e-10) == pytest.approx(5.000000001, abs=1e-15)
+    result = plan(PlanRequest(0.0, MOVE, method=Method.PAPER_B, b=1e-10, min_time=True))
+    assert result.ok and on_the_grid(result.profile)
+    assert result.profile.t1 >= 1e-9 and result.profile.t3 >= paper_duration_floor(1e-10)

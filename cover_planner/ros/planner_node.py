@@ -216,16 +216,17 @@ class Planner(Node):
         if values['open_position'] == values['closed_position']:
             raise ValueError(f'open_position and closed_position are both '
                              f'{values["open_position"]!r} rad')
-        if values['min_time'] and values['method'] == Method.SEARCH.value:
-            raise ValueError('min_time works with methods optimal and paper_b, not search')
         if 0.0 < values['sample_period'] < MIN_SAMPLE_PERIOD:
             raise ValueError(f'sample_period must be 0 or >= {MIN_SAMPLE_PERIOD:g} s (the control '
                              f'period), got {values["sample_period"]!r}')
         motor = MotorParameters(gain=values['motor_gain'],
                                 time_constant=values['motor_time_constant'])
-        return dict(duration=values['duration'], method=Method(values['method']), b=values['b'],
-                    limits=limits, min_time=values['min_time'], motor=motor,
-                    **_vibration(values))
+        fixed = dict(duration=values['duration'], method=Method(values['method']), b=values['b'],
+                     limits=limits, min_time=values['min_time'], motor=motor,
+                     **_vibration(values))
+        # PlanRequest refuses what no move could plan (a duration too short for b, ...)
+        PlanRequest(values['closed_position'], values['open_position'], **fixed)
+        return fixed
 
     def _take_joint_states(self) -> None:
         """The newest joint state, if one came since the last take (the queue holds one)."""
