@@ -61,9 +61,10 @@ class Shape(NamedTuple):
         width, so leaving the rounding in the decel ratio made the peaks jump by
         ~1e-6 between neighbouring nanoseconds.
         """
-        t1 = min(max(on_time_grid(self.accel_width * t3), TIME_RESOLUTION),
-                 t3 - TIME_RESOLUTION)
-        t2 = min(max(on_time_grid(t3 - self.decel_width * t3), t1), t3 - TIME_RESOLUTION)
+        # beyond 2^52 ns (52 days) t3 - 1 ns rounds to t3: the float before it instead
+        last = min(t3 - TIME_RESOLUTION, math.nextafter(t3, 0.0))
+        t1 = min(max(on_time_grid(self.accel_width * t3), TIME_RESOLUTION), last)
+        t2 = min(max(on_time_grid(t3 - self.decel_width * t3), t1), last)
         covered = self.accel_ratio * t1 + (t2 - t1) + self.decel_ratio * (t3 - t2)
         velocity = (theta3 - theta0) / covered if covered > 0.0 else math.inf
         return Profile(theta0, theta3, t1, theta0 + self.accel_ratio * velocity * t1, t2,

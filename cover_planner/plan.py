@@ -195,12 +195,28 @@ def plan(request: PlanRequest) -> PlanResult:
     """Plan the move; the result's status says whether the limits could be met."""
     started = time.perf_counter()
     try:
-        return _computed(_plan(request, started))
+        return _held(_computed(_plan(request, started)))
     except ArithmeticError as error:
         # limits so extreme (1e-300 rad/s^2, say) that the shortest move overflows a float
         return _overflow(request, started, str(error))
     except _NotComputed:  # moves so large, or so fast, that the points overflow
         return _overflow(request, started, 'its trajectory points overflow')
+
+
+def _held(result: PlanResult) -> PlanResult:
+    """result, unless it is a min-time plan longer than a trajectory message holds (a
+    velocity limit of 1e-10 rad/s): then refused by the limit that binds, with that
+    duration as the shortest."""
+    if not (result.ok and result.request.min_time and result.duration > MAX_DURATION):
+        return result
+    limits = result.request.effective_limits()
+    name = result.binding_limit or limits.worst(result.peaks)[0]
+    message = (f'the {name} limit ({getattr(limits, name):g} {UNITS[name]}) cannot be met '
+               f'in the {MAX_DURATION:.0f} s a trajectory message holds; the shortest '
+               f'feasible duration is {result.duration:.6g} s')
+    return PlanResult(PlanStatus.LIMIT_INFEASIBLE, result.request, binding_limit=name,
+                      compute_time=result.compute_time, refusal=message,
+                      shortest_duration=result.duration)
 
 
 class _NotComputed(Exception):

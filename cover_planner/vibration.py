@@ -173,6 +173,9 @@ def band_residual(breakpoints: Sequence[float], coefficients: Sequence[Sequence[
 SAMPLES_PER_PERIOD = 8
 GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 REFINE_STEPS = 40
+#: the most band samples a check takes (about 10 s of compute here): a longer motion's A(w)
+#: varies too fast over the band to be checked, and its list alone filled 20 GB for 1e12 s
+MAX_BAND_SAMPLES = 2_000_000
 
 
 def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: float,
@@ -192,6 +195,10 @@ def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: f
     if high == low:
         return residual(mode.frequency), mode.frequency
     count = max(3, math.ceil((high - low) * span * samples_per_period) + 1)
+    if count > MAX_BAND_SAMPLES:
+        raise ArithmeticError(f'A(f) of a motion of {span:g} s varies too fast over '
+                              f'{low:g}-{high:g} Hz to check ({count:.3g} samples, more than '
+                              f'{MAX_BAND_SAMPLES:g})')
     step = (high - low) / (count - 1)
     grid = [low + k * step for k in range(count)]
     values = [0.0] * count

@@ -52,6 +52,8 @@ BAND_STEPS = 32
 #: golden-section steps per local maximum while searching (settle() refines fully)
 SEARCH_REFINE = 8
 NEWTON_STEPS = 3
+#: the least factor one of those steps shrinks a base duration by
+SHRINK = 0.25
 #: search figures (band, peak acceleration) kept per (move, base, shaper[, spec]): pure
 #: functions, and a planner plans the same few moves (open, close) again and again
 SEARCH_CACHE = 4096
@@ -257,7 +259,9 @@ def _newton_base(ratios, tb: np.ndarray) -> list[float]:
     ratios(tb, rows) gives the ratios of those rows at those base durations."""
     every = list(range(len(tb)))
     for _ in range(NEWTON_STEPS):
-        tb = tb * np.sqrt(ratios(tb, every))
+        # at most SHRINK a step: a base far shorter than the samples' spacing has no sample
+        # inside it, ratio 0, and went to 0 s (then NaN) in one step
+        tb = tb * np.sqrt(np.maximum(ratios(tb, every), SHRINK ** 2))
     over = np.flatnonzero(ratios(tb, every) > 1.0)
     while over.size:
         tb[over] *= 1.0 + 1e-5

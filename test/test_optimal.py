@@ -18,6 +18,7 @@ from cover_planner.profile import TIME_RESOLUTION, Profile, on_time_grid, paper_
     paper_profile
 from cover_planner.search import subsection_search
 from cover_planner.motor import MotorParameters
+from cover_planner.vibration import Mode
 
 MOVE = math.radians(120.0)
 MOTOR = MotorParameters()
@@ -411,3 +412,38 @@ def test_min_time_of_a_b_too_small_for_a_short_move_is_as_long_as_its_t1_needs()
     result = plan(PlanRequest(0.0, MOVE, method=Method.PAPER_B, b=1e-10, min_time=True))
     assert result.ok and on_the_grid(result.profile)
     assert result.profile.t1 >= 1e-9 and result.profile.t3 >= paper_duration_floor(1e-10)
+
+
+def test_a_min_time_move_longer_than_a_message_holds_is_refused_with_its_duration():
+    """A velocity limit of 1e-10 rad/s: the shortest move takes 1e12 s, which no Duration
+    carries (2^31 - 1 s); it raised "need 0 < t1 <= t2 < t3" (t3 - 1 ns rounds to t3)."""
+    result = plan(PlanRequest(0.0, 100.0, min_time=True,
+                              limits=Limits(velocity=1e-10, acceleration=1e-11)))
+    assert result.status is PlanStatus.LIMIT_INFEASIBLE
+    assert result.shortest_duration > 1e12
+    assert 'cannot be met in the 2147483647 s a trajectory message holds' in result.message
+
+
+@pytest.mark.parametrize('limits', [Limits(velocity=1e-10, acceleration=1e-11),
+                                    Limits(velocity=1e-6)])
+def test_a_shaped_move_too_long_for_its_band_to_be_checked_is_refused_not_run_out_of_memory(
+        limits):
+    """With a mode, min-time under 1e-10 rad/s (1e12 s) filled 20 GB with band samples, and
+    under 1e-6 rad/s (2e6 s) took 1e8 of them: hours. Now overflow's code, which names it."""
+    result = plan(PlanRequest(0.0, 2.0, min_time=True, mode=Mode(14.7, 0.02, 0.3),
+                              limits=limits))
+    assert result.status is PlanStatus.OVERFLOW
+    assert 'varies too fast over 13.23-16.17 Hz to check' in result.message
+
+
+def test_a_shaped_min_time_move_shorter_than_its_samples_plans():
+    """3e-7 rad under 3277 rad/s with a 14.7 Hz mode: the base duration's first step went
+    below the samples' spacing, the samples saw no motion (ratio 0) and the next step
+    divided by 0 s ("cannot convert float NaN to integer")."""
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        result = plan(PlanRequest(-6.40867147204146, -6.408671154930118, min_time=True,
+                                  limits=Limits(velocity=3276.735743529953),
+                                  mode=Mode(14.712178564306962, 0.0789, 0.2689)))
+    assert result.ok, result.message
+    assert result.request.effective_limits().worst(result.peaks)[1] <= 1.0
