@@ -53,6 +53,7 @@ class PlanStatus(StrEnum):
     LIMIT_INFEASIBLE = 'limit_infeasible'  # binding_limit cannot be met in the duration
     VIBRATION_INFEASIBLE = 'vibration_infeasible'  # the vibration bound cannot be met
     OVERFLOW = 'overflow'  # limits so extreme that no move can be computed in floats
+    TOO_MANY_POINTS = 'too_many_points'  # its points at the sample period: see plan_cache
 
 
 #: the longest duration a trajectory message carries: builtin_interfaces/Duration's int32 s

@@ -21,7 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields, replace
 from typing import Any, Callable, Iterable, Optional
 
-from cover_planner.plan import PlanRequest, PlanResult, plan
+from cover_planner.plan import PlanRequest, PlanResult, PlanStatus, plan
 from cover_planner.trajectory import PointTrajectory
 
 #: what plans a request: its result and, if it succeeded, its points at a sample period
@@ -32,11 +32,26 @@ Planner = Callable[[PlanRequest, float], tuple[PlanResult, Optional[PointTraject
 REST_TOLERANCE = 1e-4
 
 
+#: the most points a published trajectory has: 100 s at the 1 ms a sample period may be
+#: (a min-time move of 1.4e7 s sampled every 0.77 s was 1.8e7 points, 0.4 GB: a hang)
+MAX_POINTS = 100_000
+
+
 def plan_points(request: PlanRequest, sample_period: float = 0.0) -> tuple[
         PlanResult, Optional[PointTrajectory]]:
-    """plan(), and the points to publish if it succeeded (a Planner)."""
+    """plan(), and the points to publish if it succeeded (a Planner); too_many_points where
+    the sample period would give more than MAX_POINTS."""
     result = plan(request)
-    return result, result.points(sample_period) if result.ok else None
+    if not result.ok:
+        return result, None
+    duration = result.duration
+    if sample_period > 0.0 and duration / sample_period > MAX_POINTS:
+        return replace(result, status=PlanStatus.TOO_MANY_POINTS, refusal=(
+            f'a {duration:.6g} s move sampled every {sample_period:g} s has '
+            f'{duration / sample_period:.3g} points, more than the {MAX_POINTS} a trajectory '
+            f'may carry: sample_period must be at least {duration / MAX_POINTS:.3g} s, or 0 '
+            f'(phase boundaries only)')), None
+    return result, result.points(sample_period)
 
 
 @dataclass(frozen=True)

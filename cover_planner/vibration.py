@@ -173,9 +173,10 @@ def band_residual(breakpoints: Sequence[float], coefficients: Sequence[Sequence[
 SAMPLES_PER_PERIOD = 8
 GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 REFINE_STEPS = 40
-#: the most band samples a check takes (about 10 s of compute here): a longer motion's A(w)
-#: varies too fast over the band to be checked, and its list alone filled 20 GB for 1e12 s
-MAX_BAND_SAMPLES = 2_000_000
+#: the most band samples a check takes: enough for the widest band (1-500 Hz) of the
+#: planner's longest fixed-time move (60 s), about 3 s here. A longer motion's A(w) varies
+#: too fast over the band to be checked: 1e12 s filled 20 GB with samples, 3e4 s took minutes
+MAX_BAND_SAMPLES = 250_000
 
 
 def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: float,

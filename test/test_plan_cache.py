@@ -4,9 +4,10 @@ import math
 import pytest
 
 from cover_planner.limits import Limits
-from cover_planner.plan import PlanRequest, plan
-from cover_planner.plan_cache import REST_TOLERANCE, PlanCache, Settling, plan_points, \
-    rest_moves
+from cover_planner.plan import PlanRequest, PlanStatus, plan
+from cover_planner.plan_cache import MAX_POINTS, REST_TOLERANCE, PlanCache, Settling, \
+    plan_points, rest_moves
+from cover_planner.vibration import Mode
 
 OPEN = math.radians(120.0)
 
@@ -114,3 +115,20 @@ def test_the_cover_is_settled_after_two_still_looks_in_a_row():
     assert not settling.settled(None)  # moving, or no fresh state: look again
     assert not settling.settled(0.5)
     assert settling.settled(0.5)
+
+
+@pytest.mark.parametrize('mode', [None, Mode(30.0, 0.02, 0.3)])
+def test_a_move_too_long_for_its_sample_period_is_refused_by_code_not_sampled(mode):
+    """Min-time under 1 mV takes hours: at a 1 ms sample period that was millions of points
+    (a fuzz of the planner's settings: 1.8e7 points, 0.4 GB, a planner that hung planning
+    ahead); now too_many_points, naming the least period that fits, which then plans."""
+    request = PlanRequest(0.0, OPEN, min_time=True, mode=mode,
+                          limits=Limits(voltage=1e-3, torque=1.27))
+    result, points = plan_points(request, 1e-3)
+    assert result.status is PlanStatus.TOO_MANY_POINTS and points is None
+    duration = plan(request).duration
+    assert f'a {duration:.6g} s move sampled every 0.001 s' in result.message
+    least = float(result.message.split('at least ')[1].split(' s')[0])
+    assert least == pytest.approx(duration / MAX_POINTS, rel=1e-2)
+    result, points = plan_points(request, 1.01 * least)
+    assert result.ok and MAX_POINTS / 2 < len(points.times) <= MAX_POINTS + 4
