@@ -54,6 +54,9 @@ SEARCH_REFINE = 8
 NEWTON_STEPS = 3
 #: the least factor one of those steps shrinks a base duration by
 SHRINK = 0.25
+#: secant steps after them, while a ratio is more than this (in log) from 1
+SECANT_STEPS = 8
+SETTLED_RATIO = 1e-2
 #: search figures (band, peak acceleration) kept per (move, base, shaper[, spec]): pure
 #: functions, and a planner plans the same few moves (open, close) again and again
 SEARCH_CACHE = 4096
@@ -261,12 +264,37 @@ def _newton_base(ratios, tb: np.ndarray) -> list[float]:
     for _ in range(NEWTON_STEPS):
         # at most SHRINK a step: a base far shorter than the samples' spacing has no sample
         # inside it, ratio 0, and went to 0 s (then NaN) in one step
-        tb = tb * np.sqrt(np.maximum(ratios(tb, every), SHRINK ** 2))
+        last, ratio = tb, np.maximum(ratios(tb, every), SHRINK ** 2)
+        tb = tb * np.sqrt(ratio)
+    tb = _secant_base(ratios, last, ratio, tb)
     over = np.flatnonzero(ratios(tb, every) > 1.0)
     while over.size:
         tb[over] *= 1.0 + 1e-5
         over = over[ratios(tb[over], over.tolist()) > 1.0]
     return [on_time_grid(float(t)) for t in tb]
+
+
+def _secant_base(ratios, last: np.ndarray, last_ratio: np.ndarray, tb: np.ndarray
+                 ) -> np.ndarray:
+    """tb where the sqrt steps left a ratio more than SETTLED_RATIO from 1, by the secant
+    method in log Tb and log ratio: a jerk limit's peaks scale as 1/Tb^3, and the steps
+    that assume 1/Tb^2 leave Tb 12 % off (then 51,838 steps of 1e-5 took 26 s), or too long
+    and never corrected."""
+    every = list(range(len(tb)))
+    ratio = ratios(tb, every)
+    for _ in range(SECANT_STEPS):
+        off = np.flatnonzero(np.abs(np.log(np.maximum(ratio, SHRINK ** 2))) > SETTLED_RATIO)
+        if not off.size:
+            break
+        moved = np.log(tb[off] / last[off])
+        change = np.log(np.maximum(ratio[off], SHRINK ** 2) / last_ratio[off])
+        order = np.clip(np.divide(-change, moved, out=np.full(off.size, 2.0),
+                                  where=moved != 0.0), 0.5, 4.0)
+        last, last_ratio = tb.copy(), np.maximum(ratio, SHRINK ** 2)
+        tb = tb.copy()
+        tb[off] *= last_ratio[off] ** (1.0 / order)
+        ratio = ratios(tb, every)
+    return tb
 
 
 def _rigid_guess(theta0: float, theta3: float, limits: Limits, motor: MotorParameters) -> float:
@@ -300,7 +328,10 @@ def _worst_frequency(motion: ShapedMotion, spec: VibrationSpec) -> float:
 def _settle_within(motion: Motion, spec: VibrationSpec, limits: Limits,
                    motor: MotorParameters, require_bound: bool = True
                    ) -> Optional[VibrationPlan]:
-    """settle(), lengthening the base by the exact peaks' excess (sampling missed it)."""
+    """settle(), lengthening the base by the exact peaks' excess (sampling missed it): by
+    all of it, as for a velocity's peak (1/Tb), which makes every peak (1/Tb to 1/Tb^3) fit;
+    by its square root (right for an acceleration's) a base at the sampled limit, whose
+    torque peak fell as 1/Tb^1.1, was still 3e-7 outside after the four tries."""
     for _ in range(4):
         plan = settle(motion, spec, motor)
         excess = limits.worst(plan.peaks)[1]
@@ -309,7 +340,7 @@ def _settle_within(motion: Motion, spec: VibrationSpec, limits: Limits,
         base = motion if isinstance(motion, Profile) else motion.base
         shaper = IDENTITY if isinstance(motion, Profile) else motion.shaper
         motion = shaped_optimum(base.theta0, base.theta3,
-                                on_time_grid(base.t3 * math.sqrt(excess) * (1.0 + 1e-9)) +
+                                on_time_grid(base.t3 * excess * (1.0 + 1e-9)) +
                                 TIME_RESOLUTION, shaper)
     return None
 

@@ -10,8 +10,8 @@ from cover_planner.limits import Limits
 from cover_planner.plan import Method, PlanRequest, PlanStatus, plan
 from cover_planner.shaping import ShapedMotion, points_spectrum, standard_shapers
 from cover_planner.vibration import Mode
-from cover_planner.vibration_plan import VibrationSpec, candidates, minimum_time, settle, \
-    shaped_optimum
+from cover_planner.vibration_plan import VibrationSpec, _rigid_guess, _sampled_ratio, candidates, \
+    minimum_time, settle, shaped_optimum, shortest_base
 
 MOVE = math.radians(120.0)
 EXAMPLE = Mode(30.0, 0.02, 0.3)
@@ -152,3 +152,19 @@ def test_every_mode_of_the_range_is_planned_within_the_bound(frequency, damping,
         return
     assert band_of_rebuilt(result, mode, tolerance) <= 5e-6
     assert rebuilt(result).peaks().torque <= 1.27
+
+
+@pytest.mark.parametrize('limits', [Limits(velocity=10.0), Limits(voltage=9.0, torque=1.27),
+                                    Limits(jerk=2e5, voltage=24.0, torque=1.27),
+                                    Limits(acceleration=300.0)])
+def test_each_candidates_shortest_base_takes_its_limits_to_within_a_percent(limits):
+    """Three steps of Tb sqrt(ratio) assume peaks falling as 1/Tb^2: under 9 V or a velocity
+    cap they left every base with its peaks at 0.89-0.92 of the limits (min-time plans up to
+    19 % slower than their candidates allow), and a jerk limit 12 % off (51,838 steps of
+    1e-5 after them: 26 s). Secant steps settle each within 1 % (in log) below its limit
+    (above it by the base's rounding to the nanosecond: 1.1e-9 with no shaper)."""
+    motor, spec = PlanRequest(0.0, 1.0).motor, VibrationSpec(Mode(30.0, 0.02, 0.3), 5e-6, 0.1)
+    for shaper in candidates(spec):
+        base = shortest_base(0.0, MOVE, shaper, limits, motor,
+                             _rigid_guess(0.0, MOVE, limits, motor))
+        assert 0.99 <= _sampled_ratio(MOVE, base, shaper, limits, motor) <= 1.0 + 1e-8
