@@ -182,8 +182,10 @@ class PlanResult:
 
     @property
     def duration(self) -> float:
-        """t3 of the planned motion (s)."""
-        return self.points().duration
+        """t3 of the planned motion (s): its points' last time, without building them."""
+        if self.vibration is not None and self.vibration.shaper is not None:
+            return self.vibration.points.duration
+        return on_time_grid(self.profile.t3)  # as profile_points rounds it
 
     def points(self, sample_period: float = 0.0) -> PointTrajectory:
         """The timed points to publish; a shaped motion has one at every breakpoint."""
@@ -208,16 +210,19 @@ def _held(result: PlanResult) -> PlanResult:
     """result, unless it is a min-time plan longer than a trajectory message holds (a
     velocity limit of 1e-10 rad/s): then refused by the limit that binds, with that
     duration as the shortest."""
-    if not (result.ok and result.request.min_time and result.duration > MAX_DURATION):
+    if not (result.ok and result.request.min_time):
+        return result
+    duration = result.duration
+    if duration <= MAX_DURATION:
         return result
     limits = result.request.effective_limits()
     name = result.binding_limit or limits.worst(result.peaks)[0]
     message = (f'the {name} limit ({getattr(limits, name):g} {UNITS[name]}) cannot be met '
                f'in the {MAX_DURATION:.0f} s a trajectory message holds; the shortest '
-               f'feasible duration is {result.duration:.6g} s')
+               f'feasible duration is {duration:.6g} s')
     return PlanResult(PlanStatus.LIMIT_INFEASIBLE, result.request, binding_limit=name,
                       compute_time=result.compute_time, refusal=message,
-                      shortest_duration=result.duration)
+                      shortest_duration=duration)
 
 
 class _NotComputed(Exception):
