@@ -179,6 +179,13 @@ REFINE_STEPS = 40
 MAX_BAND_SAMPLES = 250_000
 
 
+def band_samples(mode: Mode, tolerance: float, span: float,
+                 samples_per_period: int = SAMPLES_PER_PERIOD) -> int:
+    """How many samples worst_over_band takes of a motion lasting span s."""
+    width = 2.0 * tolerance * mode.frequency
+    return max(3, math.ceil(width * span * samples_per_period) + 1)
+
+
 def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: float,
                     span: float, samples_per_period: int = SAMPLES_PER_PERIOD,
                     refine_steps: int = REFINE_STEPS,
@@ -195,7 +202,7 @@ def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: f
     low, high = mode.frequency * (1.0 - tolerance), mode.frequency * (1.0 + tolerance)
     if high == low:
         return residual(mode.frequency), mode.frequency
-    count = max(3, math.ceil((high - low) * span * samples_per_period) + 1)
+    count = band_samples(mode, tolerance, span, samples_per_period)
     if count > MAX_BAND_SAMPLES:
         raise ArithmeticError(f'A(f) of a motion of {span:g} s varies too fast over '
                               f'{low:g}-{high:g} Hz to check ({count:.3g} samples, more than '

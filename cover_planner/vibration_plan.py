@@ -34,7 +34,8 @@ from cover_planner.profile import TIME_RESOLUTION, Peaks, Profile, horner, on_ti
 from cover_planner.shaping import IDENTITY, Shaper, ShapedMotion, base_spectrum, \
     convolved_peak, convolved_value, points_spectrum, standard_shapers, zv_chain
 from cover_planner.trajectory import PointTrajectory, profile_points
-from cover_planner.vibration import Mode, Spectrum, check_tolerance, worst_over_band
+from cover_planner.vibration import Mode, Spectrum, band_samples, check_tolerance, \
+    worst_over_band
 
 Motion = Union[Profile, ShapedMotion]
 
@@ -57,6 +58,13 @@ SHRINK = 0.25
 #: secant steps after them, while a ratio is more than this (in log) from 1
 SECANT_STEPS = 8
 SETTLED_RATIO = 1e-2
+#: then up in steps of 1e-5 at most this many (2 %), and beyond that by bisection, within
+#: BRACKET_STEPS doublings: with limits of 1e-30 the steps ran 65,400 times (29 s)
+UP_STEPS = 2000
+BRACKET_STEPS = 200
+#: fixed time checks a candidate's band before its limits while the band takes at most
+#: this many times the limits' samples (each band sample costs about as much as a limit's)
+BAND_FIRST = 40
 #: search figures (band, peak acceleration) kept per (move, base, shaper[, spec]): pure
 #: functions, and a planner plans the same few moves (open, close) again and again
 SEARCH_CACHE = 4096
@@ -258,8 +266,9 @@ def _shortest_bases(move: float, shapers: tuple[Shaper, ...], limits: Limits,
 
 
 def _newton_base(ratios, tb: np.ndarray) -> list[float]:
-    """Tb sqrt(ratio) NEWTON_STEPS times, then up in 1e-5 steps while a ratio exceeds 1;
-    ratios(tb, rows) gives the ratios of those rows at those base durations."""
+    """Tb sqrt(ratio) NEWTON_STEPS times, secant steps, then up in 1e-5 steps while a
+    ratio exceeds 1; ratios(tb, rows) gives the ratios of those rows at those base
+    durations."""
     every = list(range(len(tb)))
     for _ in range(NEWTON_STEPS):
         # at most SHRINK a step: a base far shorter than the samples' spacing has no sample
@@ -268,10 +277,30 @@ def _newton_base(ratios, tb: np.ndarray) -> list[float]:
         tb = tb * np.sqrt(ratio)
     tb = _secant_base(ratios, last, ratio, tb)
     over = np.flatnonzero(ratios(tb, every) > 1.0)
-    while over.size:
+    for _ in range(UP_STEPS):
+        if not over.size:
+            break
         tb[over] *= 1.0 + 1e-5
         over = over[ratios(tb[over], over.tolist()) > 1.0]
+    for row in over.tolist():  # limits so extreme that the secant steps did not settle
+        tb[row] = _bisected_base(lambda t, row=row: ratios(np.array([t]), [row])[0], tb[row])
     return [on_time_grid(float(t)) for t in tb]
+
+
+def _bisected_base(ratio, tb: float) -> float:
+    """The least base within 1e-5 (relative) above tb whose ratio is at most 1, by doubling
+    and then bisection in log Tb; ArithmeticError where doubling finds none."""
+    low, high = tb, 2.0 * tb
+    for _ in range(BRACKET_STEPS):
+        if ratio(high) <= 1.0:
+            break
+        low, high = high, 2.0 * high
+    else:
+        raise ArithmeticError(f'no base duration up to {high:g} s meets the limits')
+    while high > low * (1.0 + 1e-5):
+        middle = math.sqrt(low * high)
+        low, high = (middle, high) if ratio(middle) > 1.0 else (low, middle)
+    return high
 
 
 def _secant_base(ratios, last: np.ndarray, last_ratio: np.ndarray, tb: np.ndarray
@@ -420,20 +449,38 @@ def fixed_time(theta0: float, theta3: float, duration: float, spec: VibrationSpe
         if tb >= 10 * TIME_RESOLUTION:
             queue.append((_peak_acceleration_bound(move, tb, shaper), index, False, tb, shaper))
     heapq.heapify(queue)
+    band_first = _band_first(spec, duration)
     while queue:
         _, index, exact, tb, shaper = heapq.heappop(queue)
         if not exact:
-            if _meets_band(move, tb, shaper, spec, refine_steps=0):
+            if band_first:
+                passes = _meets_band(move, tb, shaper, spec, refine_steps=0)
+            else:
+                passes = _within(move, tb, shaper, limits, motor) and \
+                    _meets_band(move, tb, shaper, spec, refine_steps=0)
+            if passes:
                 heapq.heappush(queue, (_peak_acceleration(move, tb, shaper), index, True, tb,
                                        shaper))
             continue
-        if not _meets_band(move, tb, shaper, spec) or \
-                _sampled_ratio(move, tb, shaper, limits, motor) > 1.0:
+        if not (_meets_band(move, tb, shaper, spec) and
+                _within(move, tb, shaper, limits, motor)):
             continue
         plan = settle(shaped_optimum(theta0, theta3, tb, shaper), spec, motor)
         if _acceptable(plan, spec, limits):
             return plan
     return None
+
+
+def _band_first(spec: VibrationSpec, duration: float) -> bool:
+    """Whether a candidate's band costs less than its limits' PEAK_SAMPLES samples, or about:
+    a long motion's band takes up to MAX_BAND_SAMPLES (47 candidates of 2,608 s: 20 s of
+    bands that met, then limits that did not)."""
+    return band_samples(spec.mode, spec.tolerance, duration) <= BAND_FIRST * PEAK_SAMPLES
+
+
+def _within(move: float, tb: float, shaper: Shaper, limits: Limits,
+            motor: MotorParameters) -> bool:
+    return _sampled_ratio(move, tb, shaper, limits, motor) <= 1.0
 
 
 def _acceptable(plan: VibrationPlan, spec: VibrationSpec, limits: Limits) -> bool:

@@ -168,3 +168,20 @@ def test_each_candidates_shortest_base_takes_its_limits_to_within_a_percent(limi
         base = shortest_base(0.0, MOVE, shaper, limits, motor,
                              _rigid_guess(0.0, MOVE, limits, motor))
         assert 0.99 <= _sampled_ratio(MOVE, base, shaper, limits, motor) <= 1.0 + 1e-8
+
+
+def test_limits_no_base_settles_near_are_bisected_not_stepped_through(monkeypatch):
+    """A search-method move under 3.8e-30 rad/s^2 with a mode: its refusal looks for the
+    shortest shaped move, whose bases the secant steps do not settle; the 1e-5 steps after
+    them ran 65,400 times (23 s). Now at most UP_STEPS, then doubling and bisection."""
+    from cover_planner import vibration_plan
+    calls = []
+    sampled = vibration_plan._sampled_ratios
+    monkeypatch.setattr(vibration_plan, '_sampled_ratios',
+                        lambda *args: calls.append(1) or sampled(*args))
+    result = plan(PlanRequest(0.0, -1.9310497905770595e-05, 226.127160837, Method.SEARCH,
+                              limits=Limits(acceleration=3.82e-30, voltage=7.18e28,
+                                            torque=5.53e-22),
+                              mode=Mode(112.48535414299069, 0.1369, 0.2911)))
+    assert not result.ok
+    assert 0 < len(calls) <= 6 * (vibration_plan.UP_STEPS + 100)
