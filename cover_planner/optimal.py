@@ -54,8 +54,8 @@ OPTIMAL_VELOCITY_RATIO = 11.0 / 6.0
 OPTIMAL_PEAK_FACTOR = 5.76
 
 
-#: the shortest duration a member of the family with a cruise fits on the nanosecond
-#: grid in: t1 >= 1 ns and t3 - t2 >= 1 ns (the optimum, with no cruise, fits in any)
+#: the shortest duration whose phases, t1 and t3 - t2, are whole nanoseconds of at least
+#: one: the optimum's t1 = t3 / 2 in 1 ns is 0.5 ns, which its points round away
 SHORTEST_MEMBER = 2.0 * TIME_RESOLUTION
 
 
@@ -522,13 +522,8 @@ def minimum_time(theta0: float, theta3: float, limits: Limits,
     meets the others (decided_by_one, no search), else physical_minimum_time's search."""
     if not limits:
         raise ValueError('minimum time needs at least one limit')
-    fastest = decided_by_one(theta0, theta3, limits, motor) or \
+    return decided_by_one(theta0, theta3, limits, motor) or \
         physical_minimum_time(theta0, theta3, limits, motor)
-    if fastest.t3 <= SHORTEST_MEMBER:
-        # faster than the grid holds a cruise: the optimum, which needs none, may take 1 ns
-        quickest = optimal_profile(theta0, theta3, TIME_RESOLUTION)
-        return quickest if fits(quickest, limits, motor) else fastest
-    return fastest
 
 
 def physical_minimum_time(theta0: float, theta3: float, limits: Limits,
@@ -568,7 +563,7 @@ def _relaxations(theta0: float, theta3: float, limits: Limits, motor: MotorParam
         yield (Limits(acceleration=limits.acceleration),
                _remembered(lambda t3: optimal_profile(theta0, theta3, t3)),
                math.sqrt(OPTIMAL_PEAK_FACTOR * distance / limits.acceleration),
-               TIME_RESOLUTION)
+               SHORTEST_MEMBER)
     torque = limits.torque
     if torque is None:
         return

@@ -68,10 +68,15 @@ MODERATE = (1e-250, 1e250)
 PAPER_STARTS = frozenset({Method.PAPER_B, Method.SEARCH})
 
 
-def _check_paper_phase(method: Method, duration: float, b: float) -> None:
-    """ValueError where t1 = b t3 of the paper's profile rounds to no nanosecond."""
+def _check_paper_phase(method: Method, duration: Optional[float], b: float) -> None:
+    """ValueError where t1 = b t3 of the paper's profile rounds to no nanosecond in the
+    duration (None: min-time), or in any a trajectory message holds."""
     shortest = paper_duration_floor(b)
-    if duration < shortest:
+    if shortest > MAX_DURATION:
+        raise ValueError(f'b = {b!r} is too small for method {method.value}: t1 = b t3 rounds to '
+                         f'no nanosecond, or t3 - t1 to t3, in any duration a trajectory '
+                         f'message holds ({MAX_DURATION:.0f} s)')
+    if duration is not None and duration < shortest:
         raise ValueError(f'duration {duration!r} s is too short for method {method.value} at '
                          f'b = {b!r}: t1 = b t3 = {b * duration:.3g} s rounds to 0 on the '
                          f'{TIME_RESOLUTION:g} s grid of a trajectory message; the shortest '
@@ -123,8 +128,8 @@ class PlanRequest:
             raise ValueError(f'b must be in (0, 0.5], got {self.b!r}')
         if self.method is Method.PAPER_B:
             object.__setattr__(self, 'b', float(self.b))
-        if not self.min_time and self.method in PAPER_STARTS:
-            _check_paper_phase(self.method, self.duration,
+        if self.method in PAPER_STARTS:
+            _check_paper_phase(self.method, None if self.min_time else self.duration,
                                self.b if self.method is Method.PAPER_B else PAPER_START_B)
         if self.min_time and self.method is Method.SEARCH:
             raise ValueError('min-time mode works with methods optimal and paper_b, not search')
@@ -209,7 +214,13 @@ def plan(request: PlanRequest) -> PlanResult:
 def _held(result: PlanResult) -> PlanResult:
     """result, unless it is a min-time plan longer than a trajectory message holds (a
     velocity limit of 1e-10 rad/s): then refused by the limit that binds, with that
-    duration as the shortest."""
+    duration as the shortest. ArithmeticError where its points, on whole nanoseconds,
+    would lose a phase (phases_kept)."""
+    if result.ok and result.profile is not None and not phases_kept(result.profile):
+        profile = result.profile
+        raise ArithmeticError(f'its phases end at {profile.t1!r}, {profile.t2!r} and '
+                              f'{profile.t3!r} s, which whole nanoseconds in floating point '
+                              f'cannot tell apart')
     if not (result.ok and result.request.min_time):
         return result
     duration = result.duration
@@ -223,6 +234,16 @@ def _held(result: PlanResult) -> PlanResult:
     return PlanResult(PlanStatus.LIMIT_INFEASIBLE, result.request, binding_limit=name,
                       compute_time=result.compute_time, refusal=message,
                       shortest_duration=duration)
+
+
+def phases_kept(profile: Profile) -> bool:
+    """Whether its points, at whole nanoseconds, keep every phase that has a cruise beside it:
+    past 2^53 ns (104 days) t3's floats are coarser than a nanosecond, and a 1 ns phase
+    (a tiny b, a move of months under a loose jerk limit) rounds into the cruise."""
+    if profile.t1 == profile.t2:
+        return True  # the phases meet, and whatever the points round, they join at rest
+    t1, t2, t3 = (round(t / TIME_RESOLUTION) for t in (profile.t1, profile.t2, profile.t3))
+    return 0 < t1 < t2 < t3
 
 
 class _NotComputed(Exception):

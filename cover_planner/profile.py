@@ -220,11 +220,21 @@ class Profile:
 
 def paper_duration_floor(b: float) -> float:
     """The shortest t3 (s, on the nanosecond grid) that paper_profile has a profile in at
-    this b: one whose t1 = b t3 rounds to a nanosecond at least."""
+    this b whose points keep it: t1 = b t3 of a nanosecond at least (t3 / 2 at b = 1/2, so
+    2 ns), and t3 - t1 below t3; inf where none does (b below 2^-53, the resolution of
+    t3's floats)."""
     count = max(1, math.floor(0.5 / b))  # b t3 below half a nanosecond rounds to none
-    while mirrored_phase_end(b * count * TIME_RESOLUTION, count * TIME_RESOLUTION) <= 0.0:
+    for _ in range(FLOOR_TRIES):
+        t3 = count * TIME_RESOLUTION
+        t1 = mirrored_phase_end(b * t3, t3)
+        if t1 >= TIME_RESOLUTION and t3 - t1 < t3:
+            return t3
         count += 1
-    return count * TIME_RESOLUTION
+    return math.inf
+
+
+#: the nanoseconds past 0.5 ns / b that paper_duration_floor tries (1 or 2 are needed)
+FLOOR_TRIES = 3
 
 
 def paper_profile(theta0: float, theta3: float, t3: float, b: float) -> Profile:
@@ -233,8 +243,8 @@ def paper_profile(theta0: float, theta3: float, t3: float, b: float) -> Profile:
     if not (math.isfinite(b) and 0.0 < b <= 0.5):
         raise ValueError(f'b must be in (0, 0.5], got {b!r}')
     t1 = mirrored_phase_end(b * t3, t3)
-    if t1 <= 0.0:
+    if not (t1 > 0.0 and t3 - t1 < t3):
         raise ValueError(f'no paper profile with b = {b!r} in {t3!r} s: t1 = b t3 rounds to '
-                         f'0 on the {TIME_RESOLUTION:g} s grid')
+                         f'0 on the {TIME_RESOLUTION:g} s grid, or below the resolution of t3')
     velocity = (theta3 - theta0) / (t3 - t1)
     return Profile(theta0, theta3, t1, theta0 + 0.5 * velocity * t1, t3 - t1, velocity, t3)

@@ -384,16 +384,16 @@ def test_durations_of_a_few_nanoseconds_plan_or_are_refused_by_code_never_raise(
 @pytest.mark.parametrize('method', [dict(), dict(method=Method.PAPER_B, b=0.5),
                                     dict(method=Method.PAPER_B, b=0.302)])
 @pytest.mark.parametrize('limits', [dict(), dict(velocity=1e30), dict(jerk=1e60)])
-def test_min_time_faster_than_the_nanosecond_grid_takes_the_fewest_it_holds(method, limits):
-    """Limits so loose that the shortest move takes under a nanosecond (it raised): the
-    optimum, which has no cruise, in 1 ns, and the paper's profile in the fewest whole
-    nanoseconds its t1 = b t3 rounds to one in (2 ns at b = 0.302), within every limit."""
+def test_min_time_faster_than_the_nanosecond_grid_takes_2_ns(method, limits):
+    """Limits so loose that the shortest move takes under a nanosecond (it raised): 2 ns,
+    the fewest whole nanoseconds whose phases are whole nanoseconds (the optimum's t1 in
+    1 ns is 0.5 ns, which the points round away), within every limit."""
     limits = Limits(voltage=1e30, torque=1e30, **limits)
     result = plan(PlanRequest(0.0, MOVE, min_time=True, limits=limits, **method))
     assert result.ok, result.message
     assert on_the_grid(result.profile) and fits(result.profile, limits, MOTOR)
-    fewest = paper_duration_floor(method['b']) if method else TIME_RESOLUTION
-    assert result.profile.t3 == fewest
+    assert result.profile.t3 == SHORTEST_MEMBER == 2 * TIME_RESOLUTION
+    assert len(result.points().times) == 3  # 0, t1 = t2 and t3: no phase rounded away
 
 
 @pytest.mark.parametrize('limits', [Limits(voltage=1e30, torque=1e30),
@@ -447,3 +447,25 @@ def test_a_shaped_min_time_move_shorter_than_its_samples_plans():
                                   mode=Mode(14.712178564306962, 0.0789, 0.2689)))
     assert result.ok, result.message
     assert result.request.effective_limits().worst(result.peaks)[1] <= 1.0
+
+
+def test_a_phase_its_points_would_round_into_the_cruise_is_told_apart():
+    """Past 2^53 ns (104 days) t3's floats are coarser than a nanosecond: a 1 ns phase's end
+    t2 = the float before t3 rounds to t3's nanosecond, and the points would lose the phase
+    (plan() refuses such a plan as overflow); the phases of ordinary moves are kept."""
+    from cover_planner.plan import phases_kept
+    t3 = 1.5 * 2.0 ** 53 * 1e-9
+    assert not phases_kept(Profile(0.0, 1.0, 1e-9, 0.0, math.nextafter(t3, 0.0), 1e-8, t3))
+    assert phases_kept(Profile(0.0, 1.0, 1e-9, 0.0, t3 - 4e-9, 1e-8, t3))
+    assert phases_kept(plan(PlanRequest(0.0, MOVE, 0.2, limits=Limits(velocity=15.0))).profile)
+    assert phases_kept(optimal_profile(0.0, MOVE, 1e-9))  # its phases meet
+
+
+@pytest.mark.parametrize('min_time', [False, True])
+def test_a_b_below_what_floats_resolve_is_refused_for_every_duration(min_time):
+    """b = 1.3e-17: t1 = b t3 reaches a nanosecond only where t3's floats are coarser than
+    one, and t3 - t1 rounds to t3 ("need 0 < t1 <= t2 < t3" from the planner planning
+    ahead, with the b a fuzz of its settings drew)."""
+    assert paper_duration_floor(1.3e-17) == math.inf
+    with pytest.raises(ValueError, match='b = 1.3e-17 is too small for method paper_b'):
+        PlanRequest(0.0, MOVE, 0.2, Method.PAPER_B, 1.3e-17, min_time=min_time)
