@@ -510,9 +510,17 @@ def shortest_duration(make: Callable[[float], Profile], estimate: float, limits:
     t3 = feasible_edge(excess, high, low)
     # a message's Duration counts whole nanoseconds: end on that grid, on the feasible side
     on_grid = math.ceil(t3 / TIME_RESOLUTION) * TIME_RESOLUTION
-    while excess(on_grid) > 0.0:
-        on_grid = on_time_grid(on_grid + TIME_RESOLUTION)
-    return on_grid
+    for _ in range(GRID_STEPS):
+        if excess(on_grid) <= 0.0:
+            return on_grid
+        # past 2^53 ns a nanosecond no longer moves t3's float: the next float then
+        on_grid = max(on_time_grid(on_grid + TIME_RESOLUTION), math.nextafter(on_grid, math.inf))
+    raise ArithmeticError(f'no duration within {GRID_STEPS} ns above {t3!r} s meets {limits!r}')
+
+
+#: nanoseconds shortest_duration steps up from the edge it found before it gives up (it ends
+#: in one or two; 2^53 ns on, where a nanosecond moved nothing, it looped for ever)
+GRID_STEPS = 1000
 
 
 def minimum_time(theta0: float, theta3: float, limits: Limits,

@@ -54,6 +54,11 @@ class Shaper:
         """V = |sum A_i e^{s (t_i - t_n)}|: residual of the shaped motion over the base's."""
         return self.factor_at(mode.frequency, mode.damping)
 
+    @property
+    def weight(self) -> float:
+        """sum |A_i|: no factor_at() exceeds it."""
+        return sum(abs(a) for a in self.amplitudes)
+
     def factor_at(self, frequency: float, damping: float) -> float:
         """V for a mode given as plain numbers (Hz, zeta)."""
         s, _ = pole(frequency, damping)
@@ -174,8 +179,17 @@ class ShapedMotion:
         return base_spectrum(self.base).residual(mode) * self.shaper.factor(mode)
 
     def band_residual(self, mode: Mode, tolerance: float) -> tuple[float, float]:
-        """Worst A over the band and where (Hz)."""
-        return worst_over_band(self.amplitude(mode), mode, tolerance, self.duration)
+        """Worst A over the band and where (Hz) (worst_over_band: for a long motion, its
+        ceiling)."""
+        return worst_over_band(self.amplitude(mode), mode, tolerance, self.duration,
+                               ceiling=lambda: self.ceiling(mode, tolerance))
+
+    def ceiling(self, mode: Mode, tolerance: float) -> float:
+        """An upper bound on A over the band: the base's ceiling times sum |A_i|, which the
+        shaper's factor never exceeds (every delay <= 0, zeta >= 0)."""
+        return base_spectrum(self.base).ceiling(mode.frequency * (1.0 - tolerance),
+                                                mode.damping, mode.lever) * \
+            self.shaper.weight
 
     def amplitude(self, mode: Mode) -> Callable[[float], float]:
         """A(f) (f in Hz) at mode's damping and lever: base A times shaper factor."""

@@ -10,7 +10,7 @@ import cmath
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Callable, Sequence
+from typing import Callable, Optional, Sequence
 
 from cover_planner.phase import taylor_shift
 
@@ -134,6 +134,15 @@ class Spectrum:
         end = self.times[-1]
         return tuple((t - end, tuple(reversed(jump))) for t, jump in zip(self.times, self.jumps))
 
+    def ceiling(self, frequency: float, damping: float, lever: float) -> float:
+        """An upper bound on amplitude() at every frequency from this one (Hz) up: with
+        |w| = 1/wn and every |e^{s (t_b - T)}| <= 1, |transform| <= sum_b sum_i |D_bi| / wn^(i+1),
+        which falls as wn grows (so does L / wd)."""
+        natural = 2.0 * math.pi * frequency
+        damped = natural * math.sqrt(1.0 - damping * damping)
+        total = sum(abs(d) / natural ** (i + 1) for jump in self.jumps for i, d in enumerate(jump))
+        return lever / damped * total
+
     def residual(self, mode: Mode) -> float:
         """A = (L / wd) e^{-zeta wn T} |int_0^T a e^{(zeta wn + j wd) t} dt| (m)."""
         return self.amplitude(mode.frequency, mode.damping, mode.lever)
@@ -144,9 +153,12 @@ class Spectrum:
         return lever / damped * abs(self.transform(s))
 
     def band_residual(self, mode: Mode, tolerance: float) -> tuple[float, float]:
-        """Worst A over (1 -+ tolerance) mode.frequency and the frequency (Hz) where it is."""
+        """Worst A over (1 -+ tolerance) mode.frequency and the frequency (Hz) where it is
+        (worst_over_band: for a long motion, its ceiling)."""
+        low = mode.frequency * (1.0 - tolerance)
         return worst_over_band(lambda f: self.amplitude(f, mode.damping, mode.lever), mode,
-                               tolerance, self.duration)
+                               tolerance, self.duration,
+                               ceiling=lambda: self.ceiling(low, mode.damping, mode.lever))
 
 
 def pole(frequency: float, damping: float) -> tuple[complex, float]:
@@ -177,6 +189,10 @@ REFINE_STEPS = 40
 #: planner's longest fixed-time move (60 s), about 3 s here. A longer motion's A(w) varies
 #: too fast over the band to be checked: 1e12 s filled 20 GB with samples, 3e4 s took minutes
 MAX_BAND_SAMPLES = 250_000
+#: above this many samples a band check takes the closed-form ceiling where one is given
+#: and it settles the check: a long motion's A(w) has a local maximum every 1/T Hz, each
+#: refined (a 1,456 s move with a 59 Hz mode: 35 s of checks), and is small
+CEILING_SAMPLES = 20_000
 
 
 def band_samples(mode: Mode, tolerance: float, span: float,
@@ -188,8 +204,8 @@ def band_samples(mode: Mode, tolerance: float, span: float,
 
 def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: float,
                     span: float, samples_per_period: int = SAMPLES_PER_PERIOD,
-                    refine_steps: int = REFINE_STEPS,
-                    above: float = math.inf) -> tuple[float, float]:
+                    refine_steps: int = REFINE_STEPS, above: float = math.inf,
+                    ceiling: Optional[Callable[[], float]] = None) -> tuple[float, float]:
     """Largest residual(f) over f in (1 -+ tolerance) mode.frequency (Hz), and that f.
 
     A(f) of a motion (or shaping) lasting span s varies over no less than 1/span Hz:
@@ -197,12 +213,21 @@ def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: f
     The first sample above `above` is returned at once: the worst is at least that, which
     is all a caller comparing with `above` needs. refine_steps 0: the largest sample (a
     lower bound on the worst, and never above the refined result).
+
+    ceiling() gives an upper bound on residual over the band: where the samples would be more
+    than CEILING_SAMPLES, that bound is returned (with the band's lowest frequency) if it is
+    at most `above`, or `above` is inf (the bound then stands for the worst, which it is not
+    below). Samples beyond MAX_BAND_SAMPLES raise ArithmeticError.
     """
     check_tolerance(tolerance)
     low, high = mode.frequency * (1.0 - tolerance), mode.frequency * (1.0 + tolerance)
     if high == low:
         return residual(mode.frequency), mode.frequency
     count = band_samples(mode, tolerance, span, samples_per_period)
+    if count > CEILING_SAMPLES and ceiling is not None:
+        bound = ceiling()
+        if bound <= above or above == math.inf:
+            return bound, low
     if count > MAX_BAND_SAMPLES:
         raise ArithmeticError(f'A(f) of a motion of {span:g} s varies too fast over '
                               f'{low:g}-{high:g} Hz to check ({count:.3g} samples, more than '

@@ -227,9 +227,11 @@ def _band(move: float, base_duration: float, shaper: Shaper, spec: VibrationSpec
         residual = lambda f: spectrum.amplitude(f, zeta, lever)  # noqa: E731
     else:
         residual = lambda f: spectrum.amplitude(f, zeta, lever) * shaper.factor_at(f, zeta)  # noqa
+    low = mode.frequency * (1.0 - spec.tolerance)
     return worst_over_band(residual, mode, spec.tolerance,
                            on_time_grid(base_duration + shaper.length),
-                           refine_steps=refine_steps, above=above)[0]
+                           refine_steps=refine_steps, above=above,
+                           ceiling=lambda: spectrum.ceiling(low, zeta, lever) * shaper.weight)[0]
 
 
 def shortest_base(theta0: float, theta3: float, shaper: Shaper, limits: Limits,

@@ -424,16 +424,24 @@ def test_a_min_time_move_longer_than_a_message_holds_is_refused_with_its_duratio
     assert 'cannot be met in the 2147483647 s a trajectory message holds' in result.message
 
 
-@pytest.mark.parametrize('limits', [Limits(velocity=1e-10, acceleration=1e-11),
-                                    Limits(velocity=1e-6)])
-def test_a_shaped_move_too_long_for_its_band_to_be_checked_is_refused_not_run_out_of_memory(
-        limits):
+@pytest.mark.parametrize('limits, bound, status', [
+    (Limits(velocity=1e-10, acceleration=1e-11), 5e-6, PlanStatus.LIMIT_INFEASIBLE),
+    (Limits(velocity=1e-6), 5e-6, PlanStatus.OK),
+    (Limits(velocity=1e-6), 1e-30, PlanStatus.OVERFLOW)])
+def test_a_shaped_move_of_weeks_is_checked_in_closed_form_not_sampled_out_of_memory(
+        limits, bound, status):
     """With a mode, min-time under 1e-10 rad/s (1e12 s) filled 20 GB with band samples, and
-    under 1e-6 rad/s (2e6 s) took 1e8 of them: hours. Now overflow's code, which names it."""
+    under 1e-6 rad/s (3.7e6 s) took 8.6e7 of them, hours. The band's closed-form ceiling
+    settles such a check: the first is longer than a message holds, the second plans; where
+    the ceiling cannot settle it (a bound of 1e-30 m) and the samples would be too many,
+    overflow's code names them."""
     result = plan(PlanRequest(0.0, 2.0, min_time=True, mode=Mode(14.7, 0.02, 0.3),
-                              limits=limits))
-    assert result.status is PlanStatus.OVERFLOW
-    assert 'varies too fast over 13.23-16.17 Hz to check' in result.message
+                              limits=limits, max_residual_vibration=bound))
+    assert result.status is status, result.message
+    if status is PlanStatus.OK:
+        assert result.residual_vibration_band <= bound and result.duration > 3.6e6
+    if status is PlanStatus.OVERFLOW:
+        assert 'varies too fast over 13.23-16.17 Hz to check' in result.message
 
 
 def test_a_shaped_min_time_move_shorter_than_its_samples_plans():

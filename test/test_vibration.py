@@ -112,3 +112,27 @@ def test_points_give_the_same_residual_as_the_profile():
 def test_pieces_must_match_breakpoints():
     with pytest.raises(ValueError, match='one more breakpoint'):
         Spectrum.of([0.0, 1.0], [[1.0], [2.0]])
+
+
+def test_the_ceiling_is_never_below_the_residual_over_the_band():
+    """Spectrum.ceiling and ShapedMotion.ceiling, which settle the band checks of long
+    motions, bound A from above at every frequency of the band: 200 random profiles and
+    shapers (random moves of 0.01-100 s, modes of 1-200 Hz, zeta 0-0.3)."""
+    import random
+    from cover_planner.limits import Limits
+    from cover_planner.plan import PlanRequest, plan
+    from cover_planner.shaping import ShapedMotion, base_spectrum, standard_shapers
+    rng = random.Random(1)
+    for _ in range(200):
+        duration, move = 10 ** rng.uniform(-2, 2), rng.uniform(0.1, 5.0)
+        limits = rng.choice([Limits(), Limits(velocity=1.2 * move / duration)])
+        profile = plan(PlanRequest(0.0, move, duration, limits=limits)).profile
+        mode = Mode(rng.uniform(1.0, 200.0), rng.uniform(0.0, 0.3), 0.3)
+        spectrum = base_spectrum(profile)
+        ceiling = spectrum.ceiling(mode.frequency, mode.damping, mode.lever)
+        assert all(spectrum.amplitude(mode.frequency * (1.0 + 0.01 * k), mode.damping,
+                                      mode.lever) <= ceiling for k in range(50))
+        shaped = ShapedMotion(profile, rng.choice(list(standard_shapers(mode).values())))
+        amplitude, ceiling = shaped.amplitude(mode), shaped.ceiling(mode, 0.1)
+        assert all(amplitude(mode.frequency * (0.9 + 0.004 * k)) <= ceiling
+                   for k in range(50))
