@@ -228,9 +228,10 @@ def _held(result: PlanResult) -> PlanResult:
         return result
     limits = result.request.effective_limits()
     name = result.binding_limit or limits.worst(result.peaks)[0]
-    message = (f'the {name} limit ({getattr(limits, name):g} {UNITS[name]}) cannot be met '
-               f'in the {MAX_DURATION:.0f} s a trajectory message holds; the shortest '
-               f'feasible duration is {duration:.6g} s')
+    what = f'the residual vibration bound ({result.request.max_residual_vibration:g} m)' \
+        if name == 'vibration' else f'the {name} limit ({getattr(limits, name):g} {UNITS[name]})'
+    message = (f'{what} cannot be met in the {MAX_DURATION:.0f} s a trajectory message holds; '
+               f'the shortest feasible duration is {duration:.6g} s')
     return PlanResult(PlanStatus.LIMIT_INFEASIBLE, result.request, binding_limit=name,
                       compute_time=result.compute_time, refusal=message,
                       shortest_duration=duration)

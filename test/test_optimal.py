@@ -477,3 +477,15 @@ def test_a_b_below_what_floats_resolve_is_refused_for_every_duration(min_time):
     assert paper_duration_floor(1.3e-17) == math.inf
     with pytest.raises(ValueError, match='b = 1.3e-17 is too small for method paper_b'):
         PlanRequest(0.0, MOVE, 0.2, Method.PAPER_B, 1.3e-17, min_time=min_time)
+
+
+def test_a_shaped_move_longer_than_a_message_holds_names_the_vibration_bound_that_binds():
+    """Its binding limit is the vibration bound, which is no Limits field: the refusal raised
+    AttributeError (a fuzz of plan() drew it: a torque of 1.4e-24 N m, a 1.27 Hz mode)."""
+    result = plan(PlanRequest(0.000124614, 0.001997833, min_time=True,
+                              limits=Limits(torque=1.3596e-24),
+                              motor=MotorParameters(gain=0.0651194, time_constant=0.000665),
+                              mode=Mode(1.2692152715205949, 0.353159, 0.649719)))
+    assert result.status is PlanStatus.LIMIT_INFEASIBLE
+    assert result.message.startswith('the residual vibration bound (5e-06 m) cannot be met '
+                                     'in the 2147483647 s a trajectory message holds')
