@@ -513,13 +513,13 @@ def shortest_duration(make: Callable[[float], Profile], estimate: float, limits:
     for _ in range(GRID_STEPS):
         if excess(on_grid) <= 0.0:
             return on_grid
-        # past 2^53 ns a nanosecond no longer moves t3's float: the next float then
+        # near 2^53 ns, t3 + 1 ns on the grid rounds back to t3's float: the next float then
         on_grid = max(on_time_grid(on_grid + TIME_RESOLUTION), math.nextafter(on_grid, math.inf))
     raise ArithmeticError(f'no duration within {GRID_STEPS} ns above {t3!r} s meets {limits!r}')
 
 
 #: nanoseconds shortest_duration steps up from the edge it found before it gives up (it ends
-#: in one or two; 2^53 ns on, where a nanosecond moved nothing, it looped for ever)
+#: in one or two; at 7.1e6 s, where a nanosecond's step rounded back, it looped for ever)
 GRID_STEPS = 1000
 
 

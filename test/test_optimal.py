@@ -489,3 +489,15 @@ def test_a_shaped_move_longer_than_a_message_holds_names_the_vibration_bound_tha
     assert result.status is PlanStatus.LIMIT_INFEASIBLE
     assert result.message.startswith('the residual vibration bound (5e-06 m) cannot be met '
                                      'in the 2147483647 s a trajectory message holds')
+
+
+def test_a_shortest_duration_near_2_to_the_53_ns_is_stepped_to_by_floats_not_for_ever():
+    """Min-time under a jerk limit of 2.8e-19 rad/s^3 takes 7.1e6 s, near 2^53 ns, where
+    t3 + 1 ns put on the grid rounds back to t3's float: shortest_duration's step up to the
+    first duration on the grid that fits looped for ever (a fuzz of the planner's settings)."""
+    result = plan(PlanRequest(0.0, MOVE, min_time=True, motor=MotorParameters(
+        gain=1.7, time_constant=5.1052e-07), limits=Limits(
+            velocity=7.6994e-05, acceleration=4849465.8, jerk=2.768e-19, voltage=167759.5,
+            torque=0.0081826)))
+    assert result.ok and result.duration > 2.0 ** 53 * 1e-9 * 0.7
+    assert result.request.effective_limits().worst(result.peaks)[1] <= 1.0
