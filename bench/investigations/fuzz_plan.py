@@ -1,18 +1,21 @@
-"""plan() and the planner's settings over extreme valid input: what raises, hangs or runs
-out of memory (an investigation; its findings are fixed and tested, CHANGELOG "Phases
-shorter than the nanosecond grid").
+"""plan(), the planner's settings and the control law's over extreme valid input: what
+raises, hangs or runs out of memory (an investigation; its findings are fixed and tested,
+CHANGELOG "Phases shorter than the nanosecond grid").
 
 Requests: moves of 1e-12-1e6 rad, durations of 1 ns-1e6 s or min-time, every method, b of
 1e-12-0.5, each limit set with probability 0.35 at 1e-30-1e30 or 0.1-1e4, random motors and
 modes; those PlanRequest accepts are planned, and their points built. Settings: every
 planner parameter drawn within its declared range; those the planner's check accepts have
 both rest moves planned, sampled and rendered as a trajectory message, as it plans ahead.
+Controller: every controller parameter drawn within its declared range, the control law
+built from them as the node builds it, and 1.5 s of its stamped loop against the drive
+(cover_sim.drive) through a move it accepts or refuses.
 Each plan runs under a 20 s alarm (30 s for settings) and, run as below, a 5 GB address
 space, so that a hang or a memory blow-up is counted rather than suffered. Prints the count
 of each kind of failure and the first request of each.
 
 Run: (ulimit -v 5000000; .venv/bin/python -W ignore bench/investigations/fuzz_plan.py
-     [--settings] [--seed S] [--count N])
+     [--settings | --controller] [--seed S] [--count N])
 """
 from __future__ import annotations
 
@@ -23,13 +26,20 @@ import signal
 import time
 import traceback
 
+from cover_planner.codes import Refused
+from cover_planner.control import CommandSchedule, ControlLaw
 from cover_planner.limits import UNITS, Limits
 from cover_planner.motor import MotorParameters
 from cover_planner.plan import Method, PlanRequest, plan
 from cover_planner.plan_cache import plan_points, rest_moves
-from cover_planner.ros import messages
+from cover_planner.plant import Plant
+from cover_planner.ros import controller_node, messages
 from cover_planner.ros.planner_node import PARAMS, Planner, _travel
 from cover_planner.vibration import Mode
+from cover_sim.drive import Drive
+
+#: the controller loop's epoch (ns, a system-clock-like one) and its length (s)
+EPOCH, LOOP_SECONDS = 10**15, 1.5
 
 
 class Hang(Exception):
@@ -113,15 +123,52 @@ def plan_ahead(drawn) -> None:
             messages.to_message(points, values['joint_name'])
 
 
+def random_law(rng: random.Random):
+    """Controller parameter values within their ranges and a move, or None where the law
+    refuses them."""
+    values = {param.name: _draw(rng, param) for param in controller_node.PARAMS}
+    if any(param.problem(values[param.name]) for param in controller_node.PARAMS):
+        return None
+    try:
+        law = ControlLaw(controller_node.control_settings(values))
+    except ValueError:
+        return None
+    target = rng.uniform(values['min_position'], values['max_position']) or 0.1
+    return law, values['rate_hz'], plan(PlanRequest(0.0, target, rng.choice(
+        [0.05, 0.2, 1.0]))).points()
+
+
+def run_law(drawn) -> None:
+    """LOOP_SECONDS of the law's stamped loop against the drive, the move accepted (or
+    refused) at its tenth period."""
+    law, rate, points = drawn
+    schedule, period = CommandSchedule(law), round(1e9 / rate)
+    drive = Drive(Plant(MotorParameters(), Mode(30.0, 0.02, 0.3)), EPOCH)
+    law.feedback(0.0, 0.0, EPOCH)
+    for k in range(1, int(LOOP_SECONDS * 1e9 / period)):
+        now = EPOCH + k * period
+        drive.advance_to(now)
+        law.feedback(drive.plant.position, drive.plant.velocity, now)
+        if k == 10:
+            try:
+                law.accept(points, now, schedule.first_instant(now))
+            except Refused:
+                return
+        for stamp, voltage in schedule.wake(now):
+            drive.submit(voltage, stamp, now)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument('--settings', action='store_true', help="the planner's settings")
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument('--settings', action='store_true', help="the planner's settings")
+    which.add_argument('--controller', action='store_true', help="the control law's")
     parser.add_argument('--seed', type=int, default=1)
     parser.add_argument('--count', type=int, default=300)
     args = parser.parse_args()
     rng = random.Random(args.seed)
     draw, run, alarm = (random_settings, plan_ahead, 30) if args.settings else \
-        (random_request, plan_request, 20)
+        (random_law, run_law, 20) if args.controller else (random_request, plan_request, 20)
     signal.signal(signal.SIGALRM, _alarm)
     found: dict[str, list] = {}
     tried, started = 0, time.time()
