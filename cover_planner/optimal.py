@@ -553,8 +553,8 @@ def decided_by_one(theta0: float, theta3: float, limits: Limits,
     alone, or under the torque and the velocity limit, where it meets every other limit:
     then it is the answer (relaxation.py). None where none of them is set, or none
     decides: another limit binds, or the torque's Newton does not settle on its checks."""
-    for relaxed, make, estimate, least in _relaxations(theta0, theta3, limits, motor):
-        alone = shortest_duration(make, estimate, relaxed, motor, least)
+    for relaxed, make, estimate in _relaxations(theta0, theta3, limits, motor):
+        alone = shortest_duration(make, estimate, relaxed, motor)
         # the shape reaches the duration found (no other branch of its peaks binds first)
         if alone <= estimate * (1.0 + 1e-9) + 3.0 * TIME_RESOLUTION and \
                 fits(make(alone), limits, motor):
@@ -564,14 +564,12 @@ def decided_by_one(theta0: float, theta3: float, limits: Limits,
 
 def _relaxations(theta0: float, theta3: float, limits: Limits, motor: MotorParameters):
     """decided_by_one's candidates, cheapest first: (the limits relaxed to, make(t3) of
-    the shape, the duration it has under them, the shortest duration make's phases fit on
-    the nanosecond grid in)."""
+    the shape, the duration it has under them)."""
     distance = abs(theta3 - theta0)
     if limits.acceleration is not None:
         yield (Limits(acceleration=limits.acceleration),
                _remembered(lambda t3: optimal_profile(theta0, theta3, t3)),
-               math.sqrt(OPTIMAL_PEAK_FACTOR * distance / limits.acceleration),
-               SHORTEST_MEMBER)
+               math.sqrt(OPTIMAL_PEAK_FACTOR * distance / limits.acceleration))
     torque = limits.torque
     if torque is None:
         return
@@ -600,8 +598,7 @@ def _relaxations(theta0: float, theta3: float, limits: Limits, motor: MotorParam
         found = relaxation.torque_limited_shape(distance, torque, motor, shape, t3, cap)
         if found is not None:
             yield (relaxed, _remembered(lambda t3, shape=found[0]:
-                                        shape.profile(theta0, theta3, t3)), found[1],
-                   SHORTEST_MEMBER)
+                                        shape.profile(theta0, theta3, t3)), found[1])
 
 
 def _unit_peak(ratio: float) -> float:

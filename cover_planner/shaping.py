@@ -182,13 +182,13 @@ class ShapedMotion:
         """Worst A over the band and where (Hz) (worst_over_band: for a long motion, its
         ceiling)."""
         return worst_over_band(self.amplitude(mode), mode, tolerance, self.duration,
-                               ceiling=lambda: self.ceiling(mode, tolerance))
+                               ceiling=lambda f: self.ceiling(f, mode))
 
-    def ceiling(self, mode: Mode, tolerance: float) -> float:
-        """An upper bound on A over the band: the base's ceiling times sum |A_i|, which the
-        shaper's factor never exceeds (every delay <= 0, zeta >= 0)."""
-        return base_spectrum(self.base).ceiling(mode.frequency * (1.0 - tolerance),
-                                                mode.damping, mode.lever) * \
+    def ceiling(self, frequency: float, mode: Mode) -> float:
+        """An upper bound on A at every frequency from this one (Hz) up, at mode's damping
+        and lever: the base's ceiling times sum |A_i|, which the shaper's factor never
+        exceeds (every delay <= 0, zeta >= 0)."""
+        return base_spectrum(self.base).ceiling(frequency, mode.damping, mode.lever) * \
             self.shaper.weight
 
     def amplitude(self, mode: Mode) -> Callable[[float], float]:

@@ -155,10 +155,9 @@ class Spectrum:
     def band_residual(self, mode: Mode, tolerance: float) -> tuple[float, float]:
         """Worst A over (1 -+ tolerance) mode.frequency and the frequency (Hz) where it is
         (worst_over_band: for a long motion, its ceiling)."""
-        low = mode.frequency * (1.0 - tolerance)
         return worst_over_band(lambda f: self.amplitude(f, mode.damping, mode.lever), mode,
                                tolerance, self.duration,
-                               ceiling=lambda: self.ceiling(low, mode.damping, mode.lever))
+                               ceiling=lambda f: self.ceiling(f, mode.damping, mode.lever))
 
 
 def pole(frequency: float, damping: float) -> tuple[complex, float]:
@@ -205,7 +204,7 @@ def band_samples(mode: Mode, tolerance: float, span: float,
 def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: float,
                     span: float, samples_per_period: int = SAMPLES_PER_PERIOD,
                     refine_steps: int = REFINE_STEPS, above: float = math.inf,
-                    ceiling: Optional[Callable[[], float]] = None) -> tuple[float, float]:
+                    ceiling: Optional[Callable[[float], float]] = None) -> tuple[float, float]:
     """Largest residual(f) over f in (1 -+ tolerance) mode.frequency (Hz), and that f.
 
     A(f) of a motion (or shaping) lasting span s varies over no less than 1/span Hz:
@@ -214,10 +213,11 @@ def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: f
     is all a caller comparing with `above` needs. refine_steps 0: the largest sample (a
     lower bound on the worst, and never above the refined result).
 
-    ceiling() gives an upper bound on residual over the band: where the samples would be more
-    than CEILING_SAMPLES, that bound is returned (with the band's lowest frequency) if it is
-    at most `above`, or `above` is inf (the bound then stands for the worst, which it is not
-    below). Samples beyond MAX_BAND_SAMPLES raise ArithmeticError.
+    ceiling(f) gives an upper bound on residual at every frequency from f up: where the
+    samples would be more than CEILING_SAMPLES, its value at the band's lowest frequency is
+    returned (with that frequency) if it is at most `above`, or `above` is inf (the bound then
+    stands for the worst, which it is not below). Samples beyond MAX_BAND_SAMPLES raise
+    ArithmeticError.
     """
     check_tolerance(tolerance)
     low, high = mode.frequency * (1.0 - tolerance), mode.frequency * (1.0 + tolerance)
@@ -225,7 +225,7 @@ def worst_over_band(residual: Callable[[float], float], mode: Mode, tolerance: f
         return residual(mode.frequency), mode.frequency
     count = band_samples(mode, tolerance, span, samples_per_period)
     if count > CEILING_SAMPLES and ceiling is not None:
-        bound = ceiling()
+        bound = ceiling(low)
         if bound <= above or above == math.inf:
             return bound, low
     if count > MAX_BAND_SAMPLES:

@@ -227,11 +227,10 @@ def _band(move: float, base_duration: float, shaper: Shaper, spec: VibrationSpec
         residual = lambda f: spectrum.amplitude(f, zeta, lever)  # noqa: E731
     else:
         residual = lambda f: spectrum.amplitude(f, zeta, lever) * shaper.factor_at(f, zeta)  # noqa
-    low = mode.frequency * (1.0 - spec.tolerance)
     return worst_over_band(residual, mode, spec.tolerance,
                            on_time_grid(base_duration + shaper.length),
                            refine_steps=refine_steps, above=above,
-                           ceiling=lambda: spectrum.ceiling(low, zeta, lever) * shaper.weight)[0]
+                           ceiling=lambda f: spectrum.ceiling(f, zeta, lever) * shaper.weight)[0]
 
 
 def shortest_base(theta0: float, theta3: float, shaper: Shaper, limits: Limits,
@@ -277,8 +276,8 @@ def _newton_base(ratios, tb: np.ndarray) -> list[float]:
         # inside it, ratio 0, and went to 0 s (then NaN) in one step
         last, ratio = tb, np.maximum(ratios(tb, every), SHRINK ** 2)
         tb = tb * np.sqrt(ratio)
-    tb = _secant_base(ratios, last, ratio, tb)
-    over = np.flatnonzero(ratios(tb, every) > 1.0)
+    tb, ratio = _secant_base(ratios, last, ratio, tb)
+    over = np.flatnonzero(ratio > 1.0)
     for _ in range(UP_STEPS):
         if not over.size:
             break
@@ -306,11 +305,11 @@ def _bisected_base(ratio, tb: float) -> float:
 
 
 def _secant_base(ratios, last: np.ndarray, last_ratio: np.ndarray, tb: np.ndarray
-                 ) -> np.ndarray:
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """tb where the sqrt steps left a ratio more than SETTLED_RATIO from 1, by the secant
-    method in log Tb and log ratio: a jerk limit's peaks scale as 1/Tb^3, and the steps
-    that assume 1/Tb^2 leave Tb 12 % off (then 51,838 steps of 1e-5 took 26 s), or too long
-    and never corrected."""
+    method in log Tb and log ratio, and the ratios there: a jerk limit's peaks scale as
+    1/Tb^3, and the steps that assume 1/Tb^2 leave Tb 12 % off (then 51,838 steps of 1e-5
+    took 26 s), or too long and never corrected."""
     every = list(range(len(tb)))
     ratio = ratios(tb, every)
     for _ in range(SECANT_STEPS):
@@ -325,7 +324,7 @@ def _secant_base(ratios, last: np.ndarray, last_ratio: np.ndarray, tb: np.ndarra
         tb = tb.copy()
         tb[off] *= last_ratio[off] ** (1.0 / order)
         ratio = ratios(tb, every)
-    return tb
+    return tb, ratio
 
 
 def _rigid_guess(theta0: float, theta3: float, limits: Limits, motor: MotorParameters) -> float:

@@ -133,6 +133,6 @@ def test_the_ceiling_is_never_below_the_residual_over_the_band():
         assert all(spectrum.amplitude(mode.frequency * (1.0 + 0.01 * k), mode.damping,
                                       mode.lever) <= ceiling for k in range(50))
         shaped = ShapedMotion(profile, rng.choice(list(standard_shapers(mode).values())))
-        amplitude, ceiling = shaped.amplitude(mode), shaped.ceiling(mode, 0.1)
+        amplitude, ceiling = shaped.amplitude(mode), shaped.ceiling(0.9 * mode.frequency, mode)
         assert all(amplitude(mode.frequency * (0.9 + 0.004 * k)) <= ceiling
                    for k in range(50))
