@@ -363,20 +363,19 @@ def _with_mode(request: PlanRequest, limits: Limits, started: float) -> PlanResu
     """Plans that meet the vibration bound over the band: vibration_plan for the optimum,
     a check of the rigid plan for the paper's methods; refused otherwise."""
     spec = request.vibration_spec()
+    rigid = None
     if request.method is Method.OPTIMAL:
         found = vibration_plan.minimum_time(request.start, request.target, spec, limits,
                                             request.motor) if request.min_time else \
             vibration_plan.fixed_time(request.start, request.target, request.duration, spec,
                                       limits, request.motor)
     else:
-        rigid = plan(PlanRequest(request.start, request.target, request.duration,
-                                 request.method, request.b, request.limits, request.min_time,
-                                 request.motor))
+        rigid = _rigid(request)
         found = vibration_plan.settle(rigid.profile, spec, request.motor) if rigid.ok else None
         found = found if found is not None and found.band_residual <= spec.bound else None
-    elapsed = time.perf_counter() - started
     if found is None:
-        return _vibration_refusal(request, limits, spec, elapsed)
+        return _vibration_refusal(request, limits, spec, started, rigid)
+    elapsed = time.perf_counter() - started
     binding = vibration_plan.binding_limit(found, limits) if request.min_time else None
     profile = found.motion if found.shaper is None else None
     return PlanResult(PlanStatus.OK, request, profile, found.peaks, binding, 0, elapsed,
@@ -384,16 +383,30 @@ def _with_mode(request: PlanRequest, limits: Limits, started: float) -> PlanResu
                       residual_vibration_band=found.band_residual)
 
 
+def _rigid(request: PlanRequest) -> PlanResult:
+    """The plan of the request without its mode."""
+    return plan(PlanRequest(request.start, request.target, request.duration, request.method,
+                            request.b, request.limits, request.min_time, request.motor))
+
+
 def _vibration_refusal(request: PlanRequest, limits: Limits,
-                       spec: vibration_plan.VibrationSpec, elapsed: float) -> PlanResult:
+                       spec: vibration_plan.VibrationSpec, started: float,
+                       rigid: Optional[PlanResult]) -> PlanResult:
     """Name the bound and the shortest duration that meets it (within the limits, Table I's
-    when none are set)."""
+    when none are set); or, where the limits cannot be met in the duration even without the
+    mode (rigid: that plan, if made), the limit, as limit_infeasible, and the shortest
+    duration that meets both."""
     within = limits if limits else Limits.table_one()
     fastest = vibration_plan.minimum_time(request.start, request.target, spec, within,
                                           request.motor)
     low, high = spec.band()
     what = (f'the residual vibration bound {spec.bound:g} m over {low:g}-{high:g} Hz '
             f'(zeta {spec.mode.damping:g})')
+    if limits and not request.min_time:
+        rigid = rigid or _rigid(request)
+        if rigid.status is PlanStatus.LIMIT_INFEASIBLE:
+            return _limits_refusal(request, rigid, what, fastest, started)
+    elapsed = time.perf_counter() - started
     when = 'in min-time mode' if request.min_time else f'in {request.duration:g} s'
     if request.method is not Method.OPTIMAL:
         when += f' with method {request.method.value}'
@@ -404,6 +417,23 @@ def _vibration_refusal(request: PlanRequest, limits: Limits,
     return PlanResult(PlanStatus.VIBRATION_INFEASIBLE, request, binding_limit='vibration',
                       compute_time=elapsed,
                       refusal=f'{what} cannot be met {when}; {shortest}',
+                      shortest_duration=None if fastest is None else fastest.duration)
+
+
+def _limits_refusal(request: PlanRequest, rigid: PlanResult, bound: str,
+                    fastest: Optional[vibration_plan.VibrationPlan],
+                    started: float) -> PlanResult:
+    """limit_infeasible for a request with a mode whose limits fail without it (rigid's
+    refusal), with the shortest duration that meets the limits and the bound."""
+    name = rigid.binding_limit
+    limits = request.effective_limits()
+    shortest = (f'the shortest duration that meets it and {bound} is {fastest.duration:.6f} s'
+                ' (method optimal)' if fastest is not None else
+                f'no duration found that meets it and {bound}')
+    return PlanResult(PlanStatus.LIMIT_INFEASIBLE, request, binding_limit=name,
+                      compute_time=time.perf_counter() - started,
+                      refusal=f'the {name} limit ({getattr(limits, name):g} {UNITS[name]}) '
+                              f'cannot be met in {request.duration:g} s; {shortest}',
                       shortest_duration=None if fastest is None else fastest.duration)
 
 

@@ -107,6 +107,26 @@ def test_refusal_names_the_bound_and_the_shortest_duration_that_meets_it():
                             limits=Limits.table_one())).ok
 
 
+@pytest.mark.parametrize('method, duration', [(Method.OPTIMAL, 0.15), (Method.PAPER_B, 0.19)])
+def test_limits_that_fail_without_the_mode_are_named_as_the_limit(method, duration):
+    """Where the limits cannot be met in the duration even by the rigid plan (Table I's
+    torque: 0.183 s at least, 0.19 s too short for paper_b's shape), the refusal is the
+    limit's, with the shortest duration that meets the limits and the bound."""
+    request = PlanRequest(0.0, MOVE, duration, method, mode=EXAMPLE, limits=Limits.table_one())
+    rigid = plan(PlanRequest(0.0, MOVE, duration, method, limits=Limits.table_one()))
+    assert rigid.status is PlanStatus.LIMIT_INFEASIBLE
+    result = plan(request)
+    assert result.status is PlanStatus.LIMIT_INFEASIBLE
+    assert result.binding_limit == rigid.binding_limit == 'torque'
+    fastest = plan(PlanRequest(0.0, MOVE, min_time=True, mode=EXAMPLE,
+                               limits=Limits.table_one()))
+    assert result.shortest_duration == fastest.duration
+    assert 'torque limit (1.27 N m)' in result.message and '5e-06 m over 27-33 Hz' in \
+        result.message and f'{fastest.duration:.6f} s' in result.message
+    assert plan(PlanRequest(0.0, MOVE, result.shortest_duration, mode=EXAMPLE,
+                            limits=Limits.table_one())).ok
+
+
 def test_paper_method_is_checked_and_refused_when_it_shakes():
     result = plan(PlanRequest(0.0, MOVE, 0.2, Method.PAPER_B, mode=EXAMPLE))
     assert not result.ok and 'paper_b' in result.message and '5e-06 m' in result.message
