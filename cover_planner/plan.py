@@ -403,7 +403,7 @@ def _vibration_refusal(request: PlanRequest, limits: Limits,
     what = (f'the residual vibration bound {spec.bound:g} m over {low:g}-{high:g} Hz '
             f'(zeta {spec.mode.damping:g})')
     if limits and not request.min_time:
-        rigid = rigid or _rigid(request)
+        rigid = _rigid(request) if rigid is None else rigid
         if rigid.status is PlanStatus.LIMIT_INFEASIBLE:
             return _limits_refusal(request, rigid, what, fastest, started)
     elapsed = time.perf_counter() - started
