@@ -32,6 +32,9 @@ MOTION_PAD = 0.1
 MIN_FREE_S = 0.2
 #: the recursion needs rest before the move
 MIN_REST_S = 0.005
+#: most samples a record is resampled to (5.6 h at 500 Hz, 80 MB an array): a stamp far
+#: from the others (one unset header.stamp, at 0) asked for 2e11 and ran out of memory
+MAX_RECORD_SAMPLES = 10_000_000
 #: moves are told from rest by the angle's change over this window
 WINDOW_S = 0.01
 #: ... by more than this (rad) at least, whatever the noise: a hold's frozen voltage lets the
@@ -140,12 +143,28 @@ def resample(state_time, position, deflection_time, deflection) -> Record:
     begin = max(state_time[0], deflection_time[0])
     end = min(state_time[-1], deflection_time[-1])
     period = float(np.median(np.diff(deflection_time)))
-    count = int(math.floor((end - begin) / period + 1e-6)) + 1
+    samples = (end - begin) / period
+    if samples >= MAX_RECORD_SAMPLES:
+        gap, name, after = max(_largest_gap(state_time, 'joint_states'),
+                               _largest_gap(deflection_time, 'cover/tip_deflection'))
+        raise IdentificationError(
+            f'joint_states and cover/tip_deflection overlap for {end - begin:.6g} s, '
+            f'{samples:.3g} samples of {period:.3g} s, more than {MAX_RECORD_SAMPLES:,}: '
+            f'{name} has a gap of {gap:.6g} s after its stamp {after:.9f} s (a stamp far from '
+            f'the others, such as an unset header.stamp?)')
+    count = int(math.floor(samples + 1e-6)) + 1
     if count < 3:
         raise IdentificationError('no overlap between joint_states and cover/tip_deflection')
     t = begin + period * np.arange(count)
     return Record(t - begin, np.interp(t, state_time, position),
                   np.interp(t, deflection_time, deflection))
+
+
+def _largest_gap(t: np.ndarray, name: str) -> tuple[float, str, float]:
+    """(the longest time between consecutive stamps, name, the stamp it follows)."""
+    gaps = np.diff(t)
+    k = int(np.argmax(gaps))
+    return float(gaps[k]), name, float(t[k])
 
 
 def _sorted_unique(t, values) -> tuple[np.ndarray, np.ndarray]:

@@ -420,6 +420,26 @@ def test_non_finite_samples_are_dropped_from_the_mode_fit_as_from_the_motor_fit(
     assert figure.stat().st_size > 0
 
 
+def test_a_stray_stamp_is_named_and_the_motor_still_identified(both_bag, tmp_path, capsys):
+    """One joint_states message stamped 0 (an unset header.stamp) in a wall-clock
+    recording asked the mode fit for 1.7e12 samples: it ran out of memory (a traceback) or
+    hung. The mode is now refused in one line naming the gap; the motor fit, which does not
+    resample, still succeeds."""
+    recorded, tip, motor, _ = both_bag
+    state_time = np.array(recorded.state_time, float)
+    state_time[300] = -EPOCH
+    folder = write(tmp_path / 'stray', MotorRecord(recorded.command_time, recorded.voltage,
+                                                   state_time, recorded.position), tip=tip)
+    code, out, err = identify_cli(folder, '--json', capsys=capsys)
+    assert code == 0 and one_line(err), err
+    assert err.startswith('cover-identify: warning: mode not identified: ') and \
+        'more than 10,000,000' in err and 'a gap of 1.7e+09 s after its stamp 0.000000000 s' \
+        in err, err
+    assert json.loads(out)['motor_gain'] == pytest.approx(motor.gain, rel=1e-3)
+    code, _, err = identify_cli(folder, '--only', 'mode', capsys=capsys)
+    assert code == 2 and one_line(err) and 'unset header.stamp' in err, err
+
+
 @pytest.mark.parametrize('case, words', [
     ('bad cdr', 'message 1 of /joint_states is not a valid sensor_msgs/msg/JointState: '),
     ('wrong type', '/joint_states has type std_msgs/msg/Float64, expected '
