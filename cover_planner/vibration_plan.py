@@ -50,6 +50,10 @@ DESIGN_MARGIN = 0.98
 #: Tb steps (in damped periods) when the band bound needs a longer base, and how many
 BAND_STEP = 1.0 / 16.0
 BAND_STEPS = 32
+#: min-time tries bases up to this many steps longer where none passes in BAND_STEPS: with
+#: bases at their limits, a 27 Hz mode over +-20 % under Table I first passes at 32 steps
+#: (0.5 rad; refused with 32 in all, as it had not been when the bases were 10 % longer)
+MAX_BAND_STEPS = 128
 #: golden-section steps per local maximum while searching (settle() refines fully)
 SEARCH_REFINE = 8
 NEWTON_STEPS = 3
@@ -417,20 +421,26 @@ def minimum_time(theta0: float, theta3: float, spec: VibrationSpec, limits: Limi
         else (on_time_grid(guess),) * len(shapers)
     starts = [(base + shaper.length, base, shaper) for base, shaper in zip(bases, shapers)]
     best: Optional[VibrationPlan] = None
-    # first each candidate at its shortest base, then longer bases for those still shorter
-    for first, last in ((0, 1), (1, BAND_STEPS)):
-        for total, base, shaper in sorted(starts, key=lambda item: item[0]):
-            for k in range(first, last):
-                if best is not None and total + k * step >= best.duration:
-                    break
-                tb = on_time_grid(base + k * step)
-                if _meets_band(theta3 - theta0, tb, shaper, spec):
-                    plan = _settle_within(shaped_optimum(theta0, theta3, tb, shaper), spec,
-                                          limits, motor)
-                    if plan is not None and (best is None or plan.duration < best.duration):
-                        best = plan
-                    break
-    return best
+    # first each candidate at its shortest base, then longer bases for those still shorter,
+    # BAND_STEPS of them, then twice as many again while none has passed
+    windows = ((0, 1), (1, BAND_STEPS))
+    while True:
+        for first, last in windows:
+            for total, base, shaper in sorted(starts, key=lambda item: item[0]):
+                for k in range(first, last):
+                    if best is not None and total + k * step >= best.duration:
+                        break
+                    tb = on_time_grid(base + k * step)
+                    if _meets_band(theta3 - theta0, tb, shaper, spec):
+                        plan = _settle_within(shaped_optimum(theta0, theta3, tb, shaper),
+                                              spec, limits, motor)
+                        if plan is not None and (best is None or
+                                                 plan.duration < best.duration):
+                            best = plan
+                        break
+        if best is not None or last >= MAX_BAND_STEPS:
+            return best
+        windows = ((last, 2 * last),)
 
 
 def fixed_time(theta0: float, theta3: float, duration: float, spec: VibrationSpec,

@@ -107,6 +107,21 @@ def test_refusal_names_the_bound_and_the_shortest_duration_that_meets_it():
                             limits=Limits.table_one())).ok
 
 
+@pytest.mark.parametrize('frequency, damping, tolerance, angle', [
+    (27.0, 0.03125, 0.2, 0.5), (27.187850644235215, 0.012214174043238981, 0.2,
+                                0.40473647259719725), (12.0, 0.02, 0.2, 0.5),
+    (10.0, 0.05, 0.2, 2.5), (20.0, 0.02, 0.2, 0.6)])
+def test_low_modes_over_wide_bands_are_planned(frequency, damping, tolerance, angle):
+    """Refused with bases at most BAND_STEPS longer than their shortest (the first two
+    since the shortest bases reach their limits, the others before too); planned within the
+    bound now (MAX_BAND_STEPS)."""
+    mode = Mode(frequency, damping, 0.3)
+    result = plan(PlanRequest(0.0, -angle, min_time=True, mode=mode,
+                              frequency_tolerance=tolerance))
+    assert result.ok, result.message
+    assert band_of_rebuilt(result, mode, tolerance) <= 5e-6
+
+
 @pytest.mark.parametrize('method, duration', [(Method.OPTIMAL, 0.15), (Method.PAPER_B, 0.19)])
 def test_limits_that_fail_without_the_mode_are_named_as_the_limit(method, duration):
     """Where the limits cannot be met in the duration even by the rigid plan (Table I's
@@ -161,15 +176,13 @@ def test_sample_period_points_keep_the_reconstruction():
        tolerance=st.sampled_from([0.0, 0.05, 0.1, 0.2]), angle=st.floats(0.3, 2.5))
 def test_every_mode_of_the_range_is_planned_within_the_bound(frequency, damping, tolerance,
                                                              angle):
+    """Low modes over wide bands need bases more than BAND_STEPS longer than their
+    shortest: with 32 steps in all, 33 of 150 random requests at 10-30 Hz and +-10-20 % were
+    refused (band edges to 19.2 Hz), and hypothesis drew 27 Hz +-20 %, 0.5 rad in CI."""
     mode = Mode(frequency, damping, 0.3)
     result = plan(PlanRequest(0.0, -angle, min_time=True, mode=mode,
                               frequency_tolerance=tolerance))
-    if not result.ok:
-        # low modes over wide bands can need more than the candidates give: below a 16 Hz
-        # band edge, and (found by hypothesis in CI) at +-20 % for modes up to 26 Hz and
-        # moves of 0.4-0.8 rad, band edges up to 20.8 Hz (README, "Left out"; none at +-10 %)
-        assert frequency * (1.0 - tolerance) < 21.0 and '5e-06 m' in result.message
-        return
+    assert result.ok, result.message
     assert band_of_rebuilt(result, mode, tolerance) <= 5e-6
     assert rebuilt(result).peaks().torque <= 1.27
 
