@@ -397,8 +397,10 @@ def _vibration_refusal(request: PlanRequest, limits: Limits,
     mode (rigid: that plan, if made), the limit, as limit_infeasible, and the shortest
     duration that meets both."""
     within = limits if limits else Limits.table_one()
-    fastest = vibration_plan.minimum_time(request.start, request.target, spec, within,
-                                          request.motor)
+    # an optimal min-time request's own search was this one (its limits are never empty)
+    searched = request.min_time and request.method is Method.OPTIMAL
+    fastest = None if searched else vibration_plan.minimum_time(
+        request.start, request.target, spec, within, request.motor)
     low, high = spec.band()
     what = (f'the residual vibration bound {spec.bound:g} m over {low:g}-{high:g} Hz '
             f'(zeta {spec.mode.damping:g})')

@@ -142,6 +142,17 @@ def test_limits_that_fail_without_the_mode_are_named_as_the_limit(method, durati
                             limits=Limits.table_one())).ok
 
 
+def test_a_min_time_refusal_says_no_duration_meets_the_bound():
+    """5 Hz over +-50 %: no candidate meets 5 um at any base tried; its own search is the
+    shortest duration's, so the refusal does not run it again."""
+    result = plan(PlanRequest(0.0, -2.0, min_time=True, mode=Mode(5.0, 0.01, 0.3),
+                              frequency_tolerance=0.5))
+    assert result.status is PlanStatus.VIBRATION_INFEASIBLE
+    assert result.binding_limit == 'vibration' and result.shortest_duration is None
+    assert result.message == ('the residual vibration bound 5e-06 m over 2.5-7.5 Hz (zeta 0.01) '
+                              'cannot be met in min-time mode; no duration found that meets it')
+
+
 def test_paper_method_is_checked_and_refused_when_it_shakes():
     result = plan(PlanRequest(0.0, MOVE, 0.2, Method.PAPER_B, mode=EXAMPLE))
     assert not result.ok and 'paper_b' in result.message and '5e-06 m' in result.message
