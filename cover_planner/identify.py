@@ -17,6 +17,7 @@ from typing import Optional
 
 import numpy as np
 from scipy.optimize import least_squares
+from scipy.interpolate import PchipInterpolator
 from scipy.signal import lfilter
 
 from cover_planner.vibration import Mode
@@ -32,6 +33,9 @@ MOTION_PAD = 0.1
 MIN_FREE_S = 0.2
 #: the recursion needs rest before the move
 MIN_REST_S = 0.005
+#: a deflection filled between samples further apart than this many periods is not fitted
+#: (a stall of the publisher: a 30 ms gap is 1.5 cycles of a 50 Hz mode)
+GAP_PERIODS = 1.5
 #: most samples a record is resampled to (5.6 h at 500 Hz, 80 MB an array): a stamp far
 #: from the others (one unset header.stamp, at 0) asked for 2e11 and ran out of memory
 MAX_RECORD_SAMPLES = 10_000_000
@@ -88,10 +92,21 @@ class Record:
     time: np.ndarray
     position: np.ndarray
     deflection: np.ndarray
+    #: per sample, whether a deflection was measured near it (not filled across a gap);
+    #: None: all were
+    measured: Optional[np.ndarray] = None
+    #: the same for the angle
+    position_measured: Optional[np.ndarray] = None
 
     @property
     def period(self) -> float:
         return float(self.time[1] - self.time[0])
+
+    def weights(self) -> np.ndarray:
+        """1.0 where the deflection was measured, 0.0 where it was filled across a gap."""
+        if self.measured is None:
+            return np.ones(self.time.size)
+        return self.measured.astype(float)
 
 
 @dataclass(frozen=True)
@@ -156,8 +171,17 @@ def resample(state_time, position, deflection_time, deflection) -> Record:
     if count < 3:
         raise IdentificationError('no overlap between joint_states and cover/tip_deflection')
     t = begin + period * np.arange(count)
-    return Record(t - begin, np.interp(t, state_time, position),
-                  np.interp(t, deflection_time, deflection))
+    return Record(t - begin, PchipInterpolator(state_time, position)(t),
+                  np.interp(t, deflection_time, deflection),
+                  _measured(t, deflection_time, GAP_PERIODS * period),
+                  _measured(t, state_time, GAP_PERIODS * period))
+
+
+def _measured(t: np.ndarray, sampled: np.ndarray, gap: float) -> np.ndarray:
+    """Whether each instant of t lies between samples at most gap apart (or on one)."""
+    after = np.clip(np.searchsorted(sampled, t), 1, sampled.size - 1)
+    spacing = sampled[after] - sampled[after - 1]
+    return (spacing <= gap) | (sampled[after] == t) | (sampled[after - 1] == t)
 
 
 def _largest_gap(t: np.ndarray, name: str) -> tuple[float, str, float]:
@@ -239,7 +263,10 @@ def one_move(record: Record, index: Optional[int] = None) -> tuple[Record, int]:
     end = spans[index + 1][0] if index + 1 < len(spans) else record.time.size
     part = slice(begin, end)
     return Record(record.time[part] - record.time[begin], record.position[part],
-                  record.deflection[part]), index
+                  record.deflection[part],
+                  None if record.measured is None else record.measured[part],
+                  None if record.position_measured is None else
+                  record.position_measured[part]), index
 
 
 def excitation(record: Record, first: int, last: int) -> tuple[np.ndarray, int]:
@@ -287,17 +314,29 @@ class _Model:
         self.record, self.acceleration, self.rest_from = record, acceleration, rest_from
         self.after = record.time[rest_from:] - record.time[rest_from]
         self.free_rows = slice(free_from, None)
+        self.weights = record.weights()
+        # where the angle was filled across a gap during the move, theta'' there is a guess:
+        # the response after the gap carries a free vibration of its own
+        self.gap_ends = _gap_ends(record.position_measured, int(np.flatnonzero(
+            acceleration)[0]) if np.any(acceleration) else rest_from, rest_from)
+
+    def measured(self, rows: slice) -> int:
+        """How many of the rows were measured."""
+        return int(np.count_nonzero(self.weights[rows]))
 
     def basis(self, natural: float, damping: float) -> np.ndarray:
         """Columns y, 1, the free vibration after the move (2) and before it (2): a record
         may begin with the cover still ringing from an earlier move."""
         n, k = self.record.time.size, self.rest_from
-        columns = np.zeros((n, 6))
+        columns = np.zeros((n, 6 + 2 * len(self.gap_ends)))
         columns[:, 0] = unit_response(self.acceleration, self.record.period, natural, damping)
         columns[:, 1] = 1.0
         columns[k:, 2:4] = _free(self.after, natural, damping)
         columns[:, 4:6] = _free(self.record.time, natural, damping)
         columns[k:, 4:6] = 0.0  # after the move, columns 2-3 carry all free vibration
+        for index, end in enumerate(self.gap_ends):
+            columns[end:k, 6 + 2 * index:8 + 2 * index] = _free(
+                self.record.time[end:k] - self.record.time[end], natural, damping)
         return columns
 
     def free_basis(self, natural: float, damping: float) -> np.ndarray:
@@ -316,14 +355,24 @@ class _Model:
         """Residuals of the least-squares linear coefficients (L, c, a, b) over the whole
         record, or over the free decay's rows, the coefficients and their covariance up to
         the residual variance."""
-        basis = (self.free_basis if free else self.basis)(natural, damping)
         rows = self.free_rows if free else slice(None)
-        coefficients = np.linalg.lstsq(basis, self.record.deflection[rows], rcond=None)[0]
-        return (basis @ coefficients - self.record.deflection[rows], coefficients,
-                np.linalg.pinv(basis.T @ basis))
+        # rows filled across a gap in the samples weigh nothing
+        weight = self.weights[rows]
+        basis = (self.free_basis if free else self.basis)(natural, damping) * weight[:, None]
+        target = self.record.deflection[rows] * weight
+        coefficients = np.linalg.lstsq(basis, target, rcond=None)[0]
+        return (basis @ coefficients - target, coefficients, np.linalg.pinv(basis.T @ basis))
 
     def ssr(self, natural: float, damping: float) -> float:
         return float(np.sum(self.residuals(natural, damping)[0] ** 2))
+
+
+def _gap_ends(measured: Optional[np.ndarray], first: int, rest_from: int) -> list:
+    """The first measured samples after each gap in measured within [first, rest_from)."""
+    if measured is None:
+        return []
+    inside = measured[first:rest_from]
+    return [first + int(k) + 1 for k in np.flatnonzero(~inside[:-1] & inside[1:])]
 
 
 def _polish(model: _Model, natural: float, damping: float, free: bool = False
@@ -331,11 +380,12 @@ def _polish(model: _Model, natural: float, damping: float, free: bool = False
     """(wn, zeta) and their covariance, by nonlinear least squares over the record (or the
     free decay) with the linear coefficients projected out."""
     rows = model.free_rows if free else slice(None)
-    spread = max(float(np.std(model.record.deflection[rows])), 1e-15)
+    spread = max(float(np.std(model.record.deflection[rows][model.weights[rows] > 0.0])),
+                 1e-15)
     fit = least_squares(lambda p: model.residuals(p[0], p[1], free)[0] / spread,
                         [natural, damping], bounds=([0.0, 0.0], [np.inf, 0.999]),
                         x_scale=[natural, max(damping, 1e-3)], method='trf')
-    count = fit.fun.size
+    count = model.measured(rows)
     variance = 2.0 * fit.cost / max(count - 2 - (4 if free else 6), 1)
     return fit.x, covariance(fit.jac, variance, 'mode')
 
@@ -398,10 +448,15 @@ def identify(record: Record) -> Identification:
                                   f'free vibration, at least {MIN_FREE_S} s needed')
     free_from = last + max(FREE_MIN_OFFSET, int(FREE_OFFSET * (last - first)))
     model = _Model(record, *excitation(record, first, last), free_from)
+    measured = model.measured(model.free_rows) * record.period
+    if measured < 0.5 * MIN_FREE_S:
+        raise IdentificationError(f'too few samples of the free vibration: {measured:.3f} s '
+                                  f'of it measured outside gaps in cover/tip_deflection, at '
+                                  f'least {0.5 * MIN_FREE_S} s needed')
     (natural, damping), covariance, fit = _mode_estimate(model)
     std = np.sqrt(np.abs(np.diag(covariance)))
     misfit, (lever, offset, *_), linear = model.residuals(natural, damping)
-    variance = float(misfit @ misfit) / max(misfit.size - 8, 1)
+    variance = float(misfit @ misfit) / max(model.measured(slice(None)) - 8, 1)
     slope = _lever_slope(model, natural, damping)
     lever_variance = linear[0, 0] * variance + float(slope @ covariance @ slope)
     if lever <= 0.0:

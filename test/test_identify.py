@@ -7,6 +7,8 @@ import pytest
 
 from cover_planner.identify import FREE_DECAY, WHOLE_RECORD, ChoiceError, IdentificationError, \
     Record, identify, moves, one_move, resample
+from cover_planner.vibration import Mode
+from cover_sim.synthetic_motor import Move, draw_motor, record_with_tip
 from cover_sim.synthetic_move import BOUNDS, DEFLECTION_NOISE, PERIOD, POSITION_NOISE, \
     draw_mode, move
 
@@ -204,3 +206,26 @@ def test_a_hold_that_creeps_is_rest_between_moves_in_a_noise_free_record():
     assert len(spans) == 2, spans
     for (first, last), start in zip(spans, (0.2, 1.2)):
         assert start - 0.02 <= time[first] <= start and start + 0.2 <= time[last] <= start + 0.22
+
+
+@pytest.mark.parametrize('seed', [0, 12, 13, 14, 20, 28])
+def test_a_record_with_stalls_gives_the_mode_within_bounds(seed):
+    """A closed-loop record in realtime-like timing (cover_sim.synthetic_motor: 60 us jitter
+    and 1-10 stalls of 5-50 ms, a random motor and mode): filled linearly across the stalls,
+    the mode came out up to 163 % off in damping and 100 % in lever, 24 of 37 draws out of
+    bounds. The samples filled across a gap are not fitted, the angle is filled shape-
+    preservingly (PCHIP), and the response after a gap within the move carries a free
+    vibration of its own: 1 of 40 draws out of bounds (1.26 % in frequency), these six
+    within 3.7 %."""
+    rng = np.random.default_rng(seed)
+    motor, truth = draw_motor(rng), draw_mode(rng)
+    recorded, tip = record_with_tip(motor, Mode(*truth), rng, realtime=True,
+                                    move=Move(spikes=0, after=0.6))
+    assert np.sum(np.diff(recorded.state_time) > 4e-3) >= 1  # it stalled
+    tip = tip + rng.normal(0.0, DEFLECTION_NOISE, tip.size)
+    # move 0: the record's end, where commands stop and the hub drifts, counts as a move
+    record, _ = one_move(resample(recorded.state_time, recorded.position,
+                                  recorded.state_time, tip), 0)
+    estimate = identify(record)
+    assert_within_bounds((estimate.mode.frequency, estimate.mode.damping, estimate.mode.lever),
+                         truth, f'seed {seed}: {estimate.mode} for {truth}')
