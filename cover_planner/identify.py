@@ -148,7 +148,10 @@ class Identification:
 def resample(state_time, position, deflection_time, deflection) -> Record:
     """Both series on the deflection's time base made uniform (the sim stamps both alike,
     so this only fills gaps, also those of non-finite samples, which are dropped as the
-    motor fit drops them); times from the first deflection sample."""
+    motor fit drops them): the deflection linearly, the angle by PCHIP (its theta'' stays
+    smooth across a gap, and it does not swing past its neighbours at rest); the samples
+    filled across a gap of more than GAP_PERIODS periods are marked as such (Record.measured,
+    position_measured). Times from the first deflection sample."""
     state_time, position = _sorted_unique(state_time, position)
     deflection_time, deflection = _sorted_unique(deflection_time, deflection)
     if deflection_time.size < 3:
