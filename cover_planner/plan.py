@@ -351,9 +351,8 @@ def _infeasible(request: PlanRequest, limits: Limits, peaks: Optional[Peaks],
     shortest = f'{fastest.t3:.6f}' if 1e-3 <= fastest.t3 < 1e6 else f'{fastest.t3:.6g}'
     # the paper's search does not aim at limits: the shortest duration is the optimum's
     method = ' (method optimal)' if request.method is Method.SEARCH else ''
-    message = (f'the {name} limit ({getattr(limits, name):g} {UNITS[name]}) cannot '
-               f'be met in {request.duration:g} s; the shortest feasible duration{method} '
-               f'is {shortest} s')
+    message = (f'{_unmet(name, limits, request.duration)}; the shortest feasible '
+               f'duration{method} is {shortest} s')
     return PlanResult(PlanStatus.LIMIT_INFEASIBLE, request, binding_limit=name,
                       compute_time=elapsed,
                       refusal=message, shortest_duration=fastest.t3)
@@ -407,7 +406,7 @@ def _vibration_refusal(request: PlanRequest, limits: Limits,
     if limits and not request.min_time:
         rigid = _rigid(request) if rigid is None else rigid
         if rigid.status is PlanStatus.LIMIT_INFEASIBLE:
-            return _limits_refusal(request, rigid, what, fastest, started)
+            return _limits_refusal(request, limits, rigid, what, fastest, started)
     elapsed = time.perf_counter() - started
     when = 'in min-time mode' if request.min_time else f'in {request.duration:g} s'
     if request.method is not Method.OPTIMAL:
@@ -422,20 +421,24 @@ def _vibration_refusal(request: PlanRequest, limits: Limits,
                       shortest_duration=None if fastest is None else fastest.duration)
 
 
-def _limits_refusal(request: PlanRequest, rigid: PlanResult, bound: str,
+def _unmet(name: str, limits: Limits, duration: float) -> str:
+    """'the torque limit (1.27 N m) cannot be met in 0.15 s'."""
+    return (f'the {name} limit ({getattr(limits, name):g} {UNITS[name]}) cannot be met in '
+            f'{duration:g} s')
+
+
+def _limits_refusal(request: PlanRequest, limits: Limits, rigid: PlanResult, bound: str,
                     fastest: Optional[vibration_plan.VibrationPlan],
                     started: float) -> PlanResult:
     """limit_infeasible for a request with a mode whose limits fail without it (rigid's
     refusal), with the shortest duration that meets the limits and the bound."""
     name = rigid.binding_limit
-    limits = request.effective_limits()
     shortest = (f'the shortest duration that meets it and {bound} is {fastest.duration:.6f} s'
                 ' (method optimal)' if fastest is not None else
                 f'no duration found that meets it and {bound}')
     return PlanResult(PlanStatus.LIMIT_INFEASIBLE, request, binding_limit=name,
                       compute_time=time.perf_counter() - started,
-                      refusal=f'the {name} limit ({getattr(limits, name):g} {UNITS[name]}) '
-                              f'cannot be met in {request.duration:g} s; {shortest}',
+                      refusal=f'{_unmet(name, limits, request.duration)}; {shortest}',
                       shortest_duration=None if fastest is None else fastest.duration)
 
 
