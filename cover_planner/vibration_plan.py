@@ -419,14 +419,15 @@ def minimum_time(theta0: float, theta3: float, spec: VibrationSpec, limits: Limi
     shapers = candidates(spec)
     bases = _shortest_bases(theta3 - theta0, shapers, limits, motor, guess) if limits \
         else (on_time_grid(guess),) * len(shapers)
-    starts = [(base + shaper.length, base, shaper) for base, shaper in zip(bases, shapers)]
+    starts = sorted(((base + shaper.length, base, shaper)
+                     for base, shaper in zip(bases, shapers)), key=lambda item: item[0])
     best: Optional[VibrationPlan] = None
     # first each candidate at its shortest base, then longer bases for those still shorter,
     # BAND_STEPS of them, then twice as many again while none has passed
     windows = ((0, 1), (1, BAND_STEPS))
     while True:
         for first, last in windows:
-            for total, base, shaper in sorted(starts, key=lambda item: item[0]):
+            for total, base, shaper in starts:
                 for k in range(first, last):
                     if best is not None and total + k * step >= best.duration:
                         break
